@@ -1,0 +1,115 @@
+// The didactic point-mass world of the paper's section 6.1 and appendix A.6: a force-controlled body in
+// the plane, rewarded for being inside goal regions. Simbody model: one body on a Translation mobilizer,
+// its z coordinate held at 0 by a constraint, a bounded 2-D force (Force::DiscreteForces), linear
+// damping on x and y, and an optional soft arena wall (a stiff linear spring beyond |x|, |y| > arena).
+// Dynamics: m dv/dt = F − c v (+ wall force).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dynamics/environment.h"
+
+namespace skillspace::dynamics {
+
+// The task sets of DESIGN.md's studies. Directions index `directions_deg`.
+//   multigoal       T = 1, reward inside any of the four goals
+//   duplicate       T = 4, goals (0, 1, 0, 2): tasks 1 and 3 (1-based) are identical
+//   two-goal        T = 2, goals right (0°) and left (180°)
+//   four-directions T = 4, one goal per direction
+//   diagonal        T = 1, one goal at `diagonal_deg` (between two learned directions)
+//   sequence        T = 1, reach goal `sequence_first`, then goal `sequence_second`; the observation
+//                   appends a "first goal reached" flag
+struct PointMassConfig {
+  std::string task_set = "multigoal";
+  double mass = 1.0;              // kg
+  double damping = 1.0;           // N s/m, on x and y
+  double force_bound = 1.0;       // N, each component clipped to [−bound, bound]
+  double control_period = 0.1;    // s per step
+  int horizon = 50;               // steps per episode
+  std::string integrator = "rk-merson";  // rk-merson (error-controlled) | semi-explicit-euler (fixed step)
+  double accuracy = 1e-6;         // relative accuracy of the error-controlled integrator
+  double physics_step = 0.01;     // s: maximum (rk-merson) or fixed (semi-explicit-euler) step
+  double goal_distance = 1.0;     // m from the start to each goal centre
+  double goal_radius = 0.25;      // m
+  std::vector<double> directions_deg = {0.0, 90.0, 180.0, 270.0};
+  double diagonal_deg = 45.0;
+  int sequence_first = 0;         // index into directions_deg
+  int sequence_second = 1;
+  double sequence_first_reward = 1.0;  // paid once, on first entering the first goal
+  double goal_reward = 1.0;       // per step inside a rewarding goal region
+  double arena_half_width = 1.5;  // m; the soft wall acts beyond it
+  double wall_stiffness = 100.0;  // N/m; 0 disables the wall
+  double start_noise = 0.01;      // m, std of the start position
+
+  template <class V>
+  void visit(V& v) {
+    v.field("task_set", task_set,
+            {"multigoal", "duplicate", "two-goal", "four-directions", "diagonal", "sequence"});
+    v.field("mass", mass, 1e-3, 1e3);
+    v.field("damping", damping, 0.0, 1e3);
+    v.field("force_bound", force_bound, 1e-6, 1e3);
+    v.field("control_period", control_period, 1e-4, 10.0);
+    v.field("horizon", horizon, 1, 100000);
+    v.field("integrator", integrator, {"rk-merson", "semi-explicit-euler"});
+    v.field("accuracy", accuracy, 1e-14, 1e-1);
+    v.field("physics_step", physics_step, 1e-6, 10.0);
+    v.field("goal_distance", goal_distance, 0.0, 1e3);
+    v.field("goal_radius", goal_radius, 1e-6, 1e3);
+    v.field("directions_deg", directions_deg, -360.0, 360.0);
+    v.field("diagonal_deg", diagonal_deg, -360.0, 360.0);
+    v.field("sequence_first", sequence_first, 0, 63);
+    v.field("sequence_second", sequence_second, 0, 63);
+    v.field("sequence_first_reward", sequence_first_reward, -1e6, 1e6);
+    v.field("goal_reward", goal_reward, -1e6, 1e6);
+    v.field("arena_half_width", arena_half_width, 1e-3, 1e6);
+    v.field("wall_stiffness", wall_stiffness, 0.0, 1e9);
+    v.field("start_noise", start_noise, 0.0, 10.0);
+  }
+  // Cross-field checks; throws std::invalid_argument naming the key.
+  void validate() const;
+};
+
+struct Goal {
+  double x = 0, y = 0;
+};
+
+// The goals of a task set, and which of them pay reward for each task.
+struct TaskLayout {
+  std::vector<Goal> goals;                 // every goal region drawn in figures
+  std::vector<std::vector<int>> rewarding; // rewarding[t]: indices into goals paying reward in task t
+  bool sequence = false;                   // the sequence task: first rewarding[0][0], then [0][1]
+};
+TaskLayout makeTaskLayout(const PointMassConfig& config);
+
+class PointMass final : public Environment {
+ public:
+  explicit PointMass(const PointMassConfig& config);
+  ~PointMass() override;
+  PointMass(const PointMass&) = delete;
+  PointMass& operator=(const PointMass&) = delete;
+
+  const EnvSpec& spec() const override;
+  Eigen::VectorXd reset(int task, Rng& rng) override;
+  StepResult step(const Eigen::VectorXd& action) override;
+  std::unique_ptr<Environment> clone() const override;
+  const EnvCounters& counters() const override;
+  int task() const override;
+
+  // Starts an episode at a given position and velocity (tests and scripted rollouts).
+  Eigen::VectorXd resetTo(int task, const Eigen::Vector2d& p, const Eigen::Vector2d& v);
+  Eigen::Vector2d getPosition() const;
+  Eigen::Vector2d getVelocity() const;
+  double getTime() const;
+  const PointMassConfig& getConfig() const;
+  const TaskLayout& getLayout() const;
+  // The reward function r_t(s) for a position (and the sequence flag), without stepping.
+  double calcReward(int task, const Eigen::Vector2d& p, bool first_reached) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace skillspace::dynamics

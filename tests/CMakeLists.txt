@@ -1,0 +1,22 @@
+# One executable per tests/<unit>_test.cpp. The label comes from the name:
+# *_integration_test.cpp -> integration, *_slow_test.cpp -> slow, anything else -> unit.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(_src ${_tests})
+  get_filename_component(_name ${_src} NAME_WE)
+  if(_name MATCHES "_integration_test$")
+    set(_label integration)
+  elseif(_name MATCHES "_slow_test$")
+    set(_label slow)
+  else()
+    set(_label unit)
+  endif()
+  add_executable(${_name} ${_src})
+  target_compile_options(${_name} PRIVATE ${SKILLSPACE_COMPILE_OPTIONS})
+  target_link_libraries(${_name} PRIVATE skillspace_experiments GTest::gtest_main SUNDIALS::cvode SUNDIALS::nvecserial)
+  target_compile_definitions(${_name} PRIVATE
+    SKILLSPACE_BINARY="$<TARGET_FILE:skillspace>" SKILLSPACE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(${_name} skillspace)
+  gtest_discover_tests(${_name} PROPERTIES LABELS ${_label} DISCOVERY_TIMEOUT 60)
+endforeach()
