@@ -1,0 +1,520 @@
+// The manipulation scene builder and environment (section 6.2, A.7.1). See scene.h.
+#include "dynamics/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace skillspace::dynamics {
+
+using SimTK::Rotation;
+using SimTK::Stage;
+using SimTK::Transform;
+using SimTK::Vec3;
+
+const std::vector<std::string>& getSceneNames() {
+  static const std::vector<std::string> names = {"spring-to-goal", "wall-to-goal", "push-to-goal", "lift",
+                                                 "rail-lift",      "table-push",   "spring-wall",  "l-wall",
+                                                 "rail-push"};
+  return names;
+}
+
+std::vector<std::string> getTaskSetScenes(const std::string& task_set) {
+  if (task_set == "pretrain-spring-wall") return {"spring-to-goal", "wall-to-goal"};
+  if (task_set == "pretrain-l-wall") return {"push-to-goal", "lift"};
+  if (task_set == "pretrain-rail-push") return {"rail-lift", "table-push"};
+  const auto& names = getSceneNames();
+  if (std::find(names.begin(), names.end(), task_set) != names.end()) return {task_set};
+  throw std::invalid_argument("env.task_set: unknown task set \"" + task_set + "\"");
+}
+
+void SceneConfig::validate() const {
+  getTaskSetScenes(task_set);
+  arm.validate();
+  contact.validate();
+  if (integrator == "semi-explicit-euler" && physics_step > control_period)
+    throw std::invalid_argument("env.physics_step must be <= env.control_period (" + std::to_string(control_period) +
+                                ") for the fixed-step integrator, got " + std::to_string(physics_step));
+}
+
+namespace {
+
+// A tension-only string between a ground anchor and the block's centre:
+//   F = −k (ℓ − L) ℓ̂ for ℓ > L, 0 otherwise;   PE = ½ k (ℓ − L)² for ℓ > L.
+class StringForce : public SimTK::Force::Custom::Implementation {
+ public:
+  StringForce(const SimTK::MobilizedBody& block, const Vec3& anchor, double length, double k)
+      : block_(block), anchor_(anchor), L_(length), k_(k) {}
+  void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces, SimTK::Vector_<Vec3>&,
+                 SimTK::Vector&) const override {
+    const Vec3 d = block_.getBodyOriginLocation(s) - anchor_;
+    const double l = d.norm();
+    if (l <= L_) return;
+    block_.applyBodyForce(s, SimTK::SpatialVec(Vec3(0), -k_ * (l - L_) * d / l), body_forces);
+  }
+  SimTK::Real calcPotentialEnergy(const SimTK::State& s) const override {
+    const double l = (block_.getBodyOriginLocation(s) - anchor_).norm();
+    return l > L_ ? 0.5 * k_ * (l - L_) * (l - L_) : 0.0;
+  }
+  bool dependsOnlyOnPositions() const override { return true; }
+
+ private:
+  const SimTK::MobilizedBody& block_;
+  Vec3 anchor_;
+  double L_, k_;
+};
+
+// P_diss of the joint element and the contact, as a Velocity-stage measure (integrated into a z state).
+class DissipatedPower : public SimTK::Measure {
+ public:
+  class Impl : public SimTK::Measure::Implementation {
+   public:
+    Impl(const ArmJointForces* joints, const ManipulationContact* contact)
+        : SimTK::Measure::Implementation(1), joints_(joints), contact_(contact) {}
+    Impl* cloneVirtual() const override { return new Impl(*this); }
+    int getNumTimeDerivativesVirtual() const override { return 0; }
+    SimTK::Stage getDependsOnStageVirtual(int) const override { return Stage::Velocity; }
+    void calcCachedValueVirtual(const SimTK::State& s, int, SimTK::Real& value) const override {
+      value = joints_->calcDissipatedPower(s) + contact_->calcDissipatedPower(s);
+    }
+
+   private:
+    const ArmJointForces* joints_;
+    const ManipulationContact* contact_;
+  };
+  DissipatedPower(SimTK::Subsystem& sub, Impl* impl) : SimTK::Measure(sub, impl, SetHandle()) {}
+};
+
+}  // namespace
+
+struct ManipulationScene::Impl {
+  SceneConfig config;
+  EnvSpec spec;
+  EnvCounters counters;
+  std::vector<SceneTask> tasks;
+  std::vector<StaticBox> boxes;
+
+  SimTK::MultibodySystem system;
+  SimTK::SimbodyMatterSubsystem matter{system};
+  SimTK::GeneralForceSubsystem forces{system};
+  ArmModel arm;
+  SimTK::MobilizedBody::Free block;
+  SimTK::Force::DiscreteForces applied{forces, matter};
+  ArmJointForces* joint_forces = nullptr;
+  ManipulationContact* contact = nullptr;
+  SimTK::Force::TwoPointLinearSpring spring;
+  SimTK::Force::Custom string;
+  SimTK::Constraint::PointOnLine rail_line;
+  SimTK::Constraint::ConstantOrientation rail_orientation;
+  SimTK::Measure::Integrate dissipated;
+  std::unique_ptr<SimTK::Integrator> integ;
+  std::unique_ptr<SimTK::TimeStepper> stepper;
+  SimTK::State default_state;
+  mutable SimTK::State scratch;  // forward kinematics and gravity compensation
+
+  bool has_spring = false, has_string = false, has_rail = false;
+  int task = 0;
+  int step_count = 0;
+  bool rail_engaged = false;
+  bool failed = false;
+  double rest_z = 0;
+
+  explicit Impl(const SceneConfig& c) : config(c) {
+    config.validate();
+    buildTasks();
+    arm = addArm(matter, config.arm);
+    const double h = config.block_half;
+    SimTK::Body::Rigid block_body(
+        SimTK::MassProperties(config.block_mass, Vec3(0), SimTK::UnitInertia::brick(h, h, h)));
+    block = SimTK::MobilizedBody::Free(matter.Ground(), Transform(), block_body, Transform());
+    SimTK::Force::Gravity(forces, matter, -SimTK::ZAxis, config.gravity);
+    joint_forces = new ArmJointForces(arm, config.arm, config.lossless);
+    SimTK::Force::Custom(forces, joint_forces);
+    contact = new ManipulationContact(matter, config.contact, arm.spheres, block.getMobilizedBodyIndex(), Vec3(h),
+                                      boxes);
+    contact->setLossless(config.lossless);
+    SimTK::Force::Custom(forces, contact);
+    for (const auto& t : tasks) {
+      has_spring |= t.spring;
+      has_string |= t.string;
+      has_rail |= t.rail;
+    }
+    const SceneTask* anchored = nullptr;
+    for (const auto& t : tasks)
+      if (t.spring || t.string) anchored = &t;
+    if (has_spring)
+      spring = SimTK::Force::TwoPointLinearSpring(forces, matter.Ground(), anchored->anchor, block, Vec3(0),
+                                                  config.spring_stiffness, 0.0);
+    if (has_string)
+      string = SimTK::Force::Custom(forces, new StringForce(block, anchored->anchor, config.string_length,
+                                                            config.string_stiffness));
+    if (has_rail) {
+      rail_line = SimTK::Constraint::PointOnLine(matter.Ground(), SimTK::UnitVec3(SimTK::ZAxis),
+                                                 Vec3(config.rail_x, config.centre_y, 0), block, Vec3(0));
+      rail_orientation = SimTK::Constraint::ConstantOrientation(matter.Ground(), Rotation(), block, Rotation());
+    }
+    if (config.track_energy) {
+      DissipatedPower power(forces, new DissipatedPower::Impl(joint_forces, contact));
+      dissipated = SimTK::Measure::Integrate(forces, power, SimTK::Measure::Constant(forces, 0.0));
+    }
+    system.realizeTopology();
+    default_state = system.getDefaultState();
+    scratch = default_state;
+
+    if (config.integrator == "rk-merson") {
+      integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(system);
+    } else if (config.integrator == "rk3") {
+      integ = std::make_unique<SimTK::RungeKutta3Integrator>(system);
+    } else if (config.integrator == "cpodes") {
+      integ = std::make_unique<SimTK::CPodesIntegrator>(system, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
+    } else {
+      integ = std::make_unique<SimTK::SemiExplicitEulerIntegrator>(system, config.physics_step);
+    }
+    if (config.integrator != "semi-explicit-euler") {
+      integ->setAccuracy(config.accuracy);
+      integ->setMaximumStepSize(config.physics_step);
+    }
+    integ->setReturnEveryInternalStep(false);
+    stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
+    rest_z = h;
+
+    spec.name = "manipulation/" + config.task_set;
+    spec.observation_size = kObsSize;
+    spec.action_size = kArmDofs;
+    spec.action_low.resize(kArmDofs);
+    spec.action_high.resize(kArmDofs);
+    for (int j = 0; j < kArmDofs; ++j) {
+      spec.action_low[j] = -config.arm.torque_limits[j];
+      spec.action_high[j] = config.arm.torque_limits[j];
+    }
+    spec.task_count = static_cast<int>(tasks.size());
+    spec.horizon = config.horizon;
+    spec.control_period = config.control_period;
+  }
+
+  int addBox(const std::string& name, const Vec3& centre, const Vec3& half) {
+    for (std::size_t i = 0; i < boxes.size(); ++i)
+      if (boxes[i].name == name) return static_cast<int>(i);
+    boxes.push_back({name, Transform(centre), half});
+    return static_cast<int>(boxes.size()) - 1;
+  }
+
+  // The scene builder: one SceneTask per scene of the task set; shared obstacles are added once.
+  void buildTasks() {
+    const SceneConfig& c = config;
+    const double h = c.block_half, cx = c.centre_x, cy = c.centre_y, wall_h = 0.04;
+    const Vec3 start(cx, cy - 0.12, h), goal(cx, cy + 0.12, h);
+    // The table: near edge 2 cm beyond the centre line's rail gap, 20 cm × 24 cm, top at table_height.
+    const double tx0 = c.rail_x + h + 0.005, tx1 = tx0 + 0.20;
+    const Vec3 table_centre(0.5 * (tx0 + tx1), cy, 0.5 * c.table_height);
+    const Vec3 table_half(0.5 * (tx1 - tx0), 0.12, 0.5 * c.table_height);
+    const Vec3 table_top(table_centre[0], cy, c.table_height + h);
+    for (const std::string& name : getTaskSetScenes(c.task_set)) {
+      SceneTask t;
+      t.scene = name;
+      t.start = start, t.goal = goal, t.anchor = start;
+      if (name == "spring-to-goal") {
+        t.reward = "goal-shaped", t.spring = true;
+      } else if (name == "wall-to-goal") {
+        t.reward = "goal-shaped";
+        t.boxes.push_back(addBox("wall", Vec3(cx, cy, wall_h), Vec3(0.06, 0.01, wall_h)));
+      } else if (name == "spring-wall") {
+        t.reward = "sparse", t.string = true;
+        t.boxes.push_back(addBox("wall", Vec3(cx, cy, wall_h), Vec3(0.06, 0.01, wall_h)));
+      } else if (name == "push-to-goal" || name == "l-wall") {
+        t.reward = name == "l-wall" ? "sparse" : "goal-shaped";
+        t.goal = Vec3(cx, cy, h);
+        t.start = Vec3(cx - c.ring_radius, cy, h);
+        t.ring_start = true;
+        if (name == "l-wall") {
+          // Two legs, north (+y) and east (+x) of the goal, 8 cm from it.
+          t.boxes.push_back(addBox("l-wall-north", Vec3(cx, cy + 0.08, wall_h), Vec3(0.09, 0.01, wall_h)));
+          t.boxes.push_back(addBox("l-wall-east", Vec3(cx + 0.08, cy, wall_h), Vec3(0.01, 0.09, wall_h)));
+        }
+      } else if (name == "lift") {
+        t.reward = "lift-shaped";
+        t.start = Vec3(cx, cy, h);
+        t.goal = Vec3(cx, cy, h + c.lift_height);
+      } else if (name == "rail-lift" || name == "rail-push") {
+        t.rail = true;
+        t.start = Vec3(c.rail_x, cy, h);
+        if (name == "rail-lift") {
+          t.reward = "lift-shaped";
+          t.goal = Vec3(c.rail_x, cy, c.table_height + h);
+        } else {
+          t.reward = "rail-push";
+          t.goal = table_top;
+          t.boxes.push_back(addBox("table", table_centre, table_half));
+        }
+      } else if (name == "table-push") {
+        t.reward = "goal-shaped";
+        t.goal = table_top;
+        t.start = table_top;
+        t.on_table = true;
+        t.boxes.push_back(addBox("table", table_centre, table_half));
+      }
+      tasks.push_back(t);
+    }
+  }
+
+  const SimTK::State& getState() const { return integ->getState(); }
+
+  // Applies the task's Instance-stage choices (obstacles, spring, string, rail) to s.
+  void applyTask(int t, SimTK::State& s) {
+    const SceneTask& tk = tasks[t];
+    for (std::size_t b = 0; b < boxes.size(); ++b)
+      contact->setBoxActive(static_cast<int>(b), std::find(tk.boxes.begin(), tk.boxes.end(), b) != tk.boxes.end());
+    if (has_spring) {
+      if (tk.spring) spring.enable(s); else spring.disable(s);
+    }
+    if (has_string) {
+      if (tk.string) string.enable(s); else string.disable(s);
+    }
+    if (has_rail) {
+      if (tk.rail) rail_line.enable(s), rail_orientation.enable(s);
+      else rail_line.disable(s), rail_orientation.disable(s);
+    }
+    rail_engaged = tk.rail;
+  }
+
+  Eigen::VectorXd start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
+    if (t < 0 || t >= spec.task_count)
+      throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
+                                  std::to_string(spec.task_count) + ")");
+    SimTK::State s = default_state;
+    s.setTime(0);
+    applyTask(t, s);
+    setArmPose(arm, s, q);
+    block.setQToFitTransform(s, X_GK);
+    block.setUToFitVelocity(s, SimTK::SpatialVec(Vec3(0), Vec3(0)));
+    applied.clearAllForces(s);
+    if (config.track_energy) dissipated.setValue(s, 0.0);
+    stepper->initialize(s);
+    task = t;
+    step_count = 0;
+    failed = false;
+    rest_z = X_GK.p()[2];
+    if (tasks[t].rail || tasks[t].on_table) rest_z = tasks[t].start[2];
+    ++counters.episodes;
+    return observe();
+  }
+
+  Eigen::VectorXd observe() const {
+    const SimTK::State& s = getState();
+    Eigen::VectorXd o(kObsSize);
+    for (int j = 0; j < kArmJoints; ++j) {
+      o[kObsArmQ + j] = arm.joints[j].getOneQ(s, 0);
+      o[kObsArmU + j] = arm.joints[j].getOneU(s, 0);
+    }
+    for (int j = 0; j < kFingerJoints; ++j) {
+      o[kObsFingerQ + j] = arm.joints[kArmJoints + j].getOneQ(s, 0);
+      o[kObsFingerU + j] = arm.joints[kArmJoints + j].getOneU(s, 0);
+    }
+    const Vec3 p_GE = arm.hand.findStationLocationInGround(s, arm.p_HE);
+    const Transform& X_GK = block.getBodyTransform(s);
+    const SimTK::Quaternion quat = X_GK.R().convertRotationToQuaternion();
+    const Vec3 v_GK = block.getBodyOriginVelocity(s);
+    const Vec3& g = tasks[task].goal;
+    for (int i = 0; i < 3; ++i) {
+      o[kObsEndEffector + i] = p_GE[i];
+      o[kObsBlockPosition + i] = X_GK.p()[i];
+      o[kObsBlockVelocity + i] = v_GK[i];
+      o[kObsGoal + i] = g[i];
+    }
+    for (int i = 0; i < 4; ++i) o[kObsBlockQuaternion + i] = quat[i];
+    return o;
+  }
+
+  double calcReward(int t, const Eigen::VectorXd& o) const {
+    const SceneTask& tk = tasks.at(t);
+    const Eigen::Vector3d p = o.segment<3>(kObsBlockPosition), g = o.segment<3>(kObsGoal),
+                          e = o.segment<3>(kObsEndEffector);
+    const double reach = 0.1 * (1 - std::tanh(10 * (e - p).norm()));
+    const bool three_d = tk.scene == "table-push" || tk.scene == "rail-push";
+    const double d = three_d ? (p - g).norm() : (p - g).head<2>().norm();
+    const double rho = config.goal_radius;
+    if (tk.reward == "goal-shaped") return (d <= rho ? 1.0 : 0.0) + 0.5 * (1 - std::tanh(10 * d)) + reach;
+    if (tk.reward == "sparse") return d <= rho ? 1.0 : 0.0;
+    if (tk.reward == "rail-push") return (d <= rho ? 1.0 : 0.0) + 0.2 * (1 - std::tanh(10 * d));
+    // lift-shaped: h above the rest height, h_lift the threshold (rail-lift: the release height)
+    const double h_lift = tk.scene == "rail-lift" ? config.table_height : config.lift_height;
+    const double h = p[2] - rest_z;
+    return std::min(std::max(h / h_lift, 0.0), 1.0) + (h >= h_lift ? 1.0 : 0.0) + reach;
+  }
+
+  // The rail lets go once the block's bottom reaches the table top (an Instance-stage change).
+  void releaseRailIfHigh() {
+    if (!rail_engaged) return;
+    SimTK::State& s = integ->updAdvancedState();
+    if (block.getBodyOriginLocation(s)[2] - config.block_half < config.table_height) return;
+    rail_line.disable(s);
+    rail_orientation.disable(s);
+    rail_engaged = false;
+    system.realize(s, Stage::Velocity);
+    integ->reinitialize(Stage::Instance, false);
+  }
+};
+
+ManipulationScene::ManipulationScene(const SceneConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+ManipulationScene::~ManipulationScene() = default;
+
+const EnvSpec& ManipulationScene::spec() const { return impl_->spec; }
+const EnvCounters& ManipulationScene::counters() const { return impl_->counters; }
+int ManipulationScene::task() const { return impl_->task; }
+const SceneConfig& ManipulationScene::getConfig() const { return impl_->config; }
+const SceneTask& ManipulationScene::getTask(int t) const { return impl_->tasks.at(t); }
+const std::vector<StaticBox>& ManipulationScene::getBoxes() const { return impl_->boxes; }
+const ArmModel& ManipulationScene::getArm() const { return impl_->arm; }
+const SimTK::State& ManipulationScene::getState() const { return impl_->getState(); }
+const SimTK::MultibodySystem& ManipulationScene::getSystem() const { return impl_->system; }
+const ManipulationContact& ManipulationScene::getContact() const { return *impl_->contact; }
+Eigen::VectorXd ManipulationScene::observe() const { return impl_->observe(); }
+double ManipulationScene::calcReward(int t, const Eigen::VectorXd& o) const { return impl_->calcReward(t, o); }
+bool ManipulationScene::isRailEngaged() const { return impl_->rail_engaged; }
+std::unique_ptr<Environment> ManipulationScene::clone() const {
+  return std::make_unique<ManipulationScene>(impl_->config);
+}
+
+Eigen::VectorXd ManipulationScene::reset(int t, Rng& rng) {
+  Impl& m = *impl_;
+  if (t < 0 || t >= m.spec.task_count)
+    throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
+                                std::to_string(m.spec.task_count) + ")");
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double sigma = m.config.start_noise;
+  auto q = getHomePose();
+  for (int j = 0; j < kArmJoints; ++j) q[j] += sigma * n(rng);
+  const SceneTask& tk = m.tasks[t];
+  Vec3 p = tk.start;
+  if (tk.ring_start) {
+    std::uniform_real_distribution<double> angle(-M_PI, M_PI);
+    const double a = angle(rng);
+    p = Vec3(m.config.centre_x + m.config.ring_radius * std::cos(a),
+             m.config.centre_y + m.config.ring_radius * std::sin(a), tk.start[2]);
+  } else if (tk.on_table) {
+    std::uniform_real_distribution<double> off(-0.06, 0.06);
+    p[0] += off(rng), p[1] += off(rng);
+  } else if (!tk.rail) {
+    p[0] += sigma * n(rng), p[1] += sigma * n(rng);
+  }
+  return m.start(t, q, Transform(p));
+}
+
+Eigen::VectorXd ManipulationScene::resetTo(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
+  return impl_->start(t, q, X_GK);
+}
+
+StepResult ManipulationScene::step(const Eigen::VectorXd& action) {
+  Impl& m = *impl_;
+  if (action.size() != kArmDofs)
+    throw std::invalid_argument("ManipulationScene::step: action must have 9 components, got " +
+                                std::to_string(action.size()));
+  StepResult r;
+  if (m.failed) {  // a failed episode stays truncated until the next reset
+    r.observation = Eigen::VectorXd::Zero(kObsSize);
+    r.truncated = true;
+    r.truncation_reason = "simulation-error";
+    return r;
+  }
+  bool clipped = false;
+  SimTK::State& s = m.integ->updAdvancedState();
+  for (int j = 0; j < kArmDofs; ++j) {
+    const double lo = m.spec.action_low[j], hi = m.spec.action_high[j];
+    double a = action[j];
+    if (!(a >= lo && a <= hi)) {  // also catches NaN, which is clipped to 0
+      clipped = true;
+      a = std::isnan(a) ? 0.0 : std::clamp(a, lo, hi);
+    }
+    m.applied.setOneMobilityForce(s, m.arm.joints[j], SimTK::MobilizerUIndex(0), a);
+  }
+  if (clipped) ++m.counters.clipped_steps;
+  ++m.counters.steps;
+  try {
+    m.integ->reinitialize(Stage::Dynamics, false);
+    m.stepper->stepTo(s.getTime() + m.config.control_period);
+  } catch (const std::exception&) {
+    ++m.counters.simulation_errors;
+    m.failed = true;
+    r.observation = Eigen::VectorXd::Zero(kObsSize);
+    r.truncated = true;
+    r.truncation_reason = "simulation-error";
+    return r;
+  }
+  ++m.step_count;
+  r.observation = m.observe();
+  if (!r.observation.allFinite()) {
+    ++m.counters.non_finite_states;
+    m.failed = true;
+    r.observation.setZero();
+    r.truncated = true;
+    r.truncation_reason = "non-finite-state";
+    return r;
+  }
+  try {
+    m.releaseRailIfHigh();
+  } catch (const std::exception&) {
+    ++m.counters.simulation_errors;
+    m.failed = true;
+    r.truncated = true;
+    r.truncation_reason = "simulation-error";
+    return r;
+  }
+  r.reward = m.calcReward(m.task, r.observation);
+  if (m.step_count >= m.config.horizon) {
+    r.truncated = true;
+    r.truncation_reason = "horizon";
+  }
+  return r;
+}
+
+SimTK::Transform ManipulationScene::getBlockTransform() const { return impl_->block.getBodyTransform(getState()); }
+SimTK::Vec3 ManipulationScene::getEndEffectorPosition() const {
+  return impl_->arm.hand.findStationLocationInGround(getState(), impl_->arm.p_HE);
+}
+
+double ManipulationScene::calcEnergy() const {
+  SimTK::State& s = impl_->scratch;
+  s = getState();
+  impl_->system.realize(s, Stage::Dynamics);
+  return impl_->system.calcEnergy(s);
+}
+
+double ManipulationScene::getDissipatedEnergy() const {
+  if (!impl_->config.track_energy) return 0.0;
+  SimTK::State& s = impl_->scratch;
+  s = getState();
+  impl_->system.realize(s, Stage::Velocity);
+  return impl_->dissipated.getValue(s);
+}
+
+std::array<double, kArmDofs> ManipulationScene::calcGravityCompensation() const {
+  const Impl& m = *impl_;
+  SimTK::State& s = m.scratch;
+  s = getState();
+  s.updU() = 0;
+  m.system.realize(s, Stage::Velocity);
+  // τ_g = −Jᵀ F_gravity: the mobility forces that balance gravity on every arm body.
+  SimTK::Vector_<SimTK::SpatialVec> F(m.matter.getNumBodies(), SimTK::SpatialVec(Vec3(0), Vec3(0)));
+  const Vec3 g(0, 0, -m.config.gravity);
+  for (int j = 0; j < kArmDofs; ++j) {
+    const auto& mob = m.arm.joints[j];
+    const auto& mp = mob.getBodyMassProperties(s);
+    mob.applyForceToBodyPoint(s, mp.getMassCenter(), mp.getMass() * g, F);
+  }
+  SimTK::Vector f;
+  m.matter.multiplyBySystemJacobianTranspose(s, F, f);
+  std::array<double, kArmDofs> tau{};
+  for (int j = 0; j < kArmDofs; ++j) tau[j] = -m.arm.joints[j].getOneFromUPartition(s, 0, f);
+  return tau;
+}
+
+void ManipulationScene::calcForwardKinematics(const std::array<double, kArmDofs>& q, Vec3* p_GE, Rotation* R_GH) const {
+  const Impl& m = *impl_;
+  SimTK::State& s = m.scratch;
+  for (int j = 0; j < kArmDofs; ++j) m.arm.joints[j].setOneQ(s, 0, q[j]);
+  m.system.realize(s, Stage::Position);
+  if (p_GE) *p_GE = m.arm.hand.findStationLocationInGround(s, m.arm.p_HE);
+  if (R_GH) *R_GH = m.arm.hand.getBodyRotation(s);
+}
+
+}  // namespace skillspace::dynamics
