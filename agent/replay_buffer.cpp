@@ -345,7 +345,7 @@ void ReplayBuffer::load(std::istream& is) {
     const auto T = get<std::int32_t>(is, "an episode header");
     const auto z_cols = get<std::int32_t>(is, "an episode header");
     const auto end = get<std::uint8_t>(is, "an episode header");
-    if (T < 1 || T > saved_capacity || ep.task < 0 || (z_cols != 1 && z_cols != T) || end > 1 ||
+    if (T < 1 || loaded_size + T > saved_capacity || ep.task < 0 || (z_cols != 1 && z_cols != T) || end > 1 ||
         (!loaded.empty() && stored.first != loaded.back().first + loaded.back().episode.length())) {
       badCheckpoint("corrupt header of episode " + std::to_string(e));
     }
@@ -367,7 +367,6 @@ void ReplayBuffer::load(std::istream& is) {
     loaded_size += T;
     loaded.push_back(std::move(stored));
   }
-  if (loaded_size > saved_capacity) badCheckpoint("content exceeds the saved capacity");
 
   std::lock_guard<std::mutex> lock(mutex_);
   episodes_.clear();

@@ -298,6 +298,12 @@ TEST(ReplayBuffer, LoadThrowsOnAShortReadAndKeepsItsContent) {
     std::istringstream is(bytes.substr(0, bytes.size() - 1), std::ios::binary);
     EXPECT_THROW(target.load(is), std::runtime_error);
   }
+  {
+    std::string bad_magic = bytes;
+    bad_magic[0] = 'X';
+    std::istringstream is(bad_magic, std::ios::binary);
+    EXPECT_THROW(target.load(is), std::runtime_error);
+  }
   EXPECT_EQ(saved(target), before);
   ReplayBuffer other_sizes(S + 1, A, Z, 16);
   std::istringstream is(bytes, std::ios::binary);
