@@ -1,0 +1,80 @@
+// Adam over a flat parameter vector (appendix A.7.2, Table 1: learning rate 1e-4). See adam.h.
+#include "agent/adam.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+namespace skillspace::agent {
+
+void AdamConfig::validate() const {
+  auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("adam." + what + ", got " + std::to_string(value));
+  };
+  if (!(learning_rate > 0.0)) fail("learning_rate must be > 0", learning_rate);
+  if (!(beta1 >= 0.0 && beta1 < 1.0)) fail("beta1 must be in [0, 1)", beta1);
+  if (!(beta2 >= 0.0 && beta2 < 1.0)) fail("beta2 must be in [0, 1)", beta2);
+  if (!(epsilon > 0.0)) fail("epsilon must be > 0", epsilon);
+}
+
+template <typename Scalar>
+Adam<Scalar>::Adam(Eigen::Index param_count, const AdamConfig& config)
+    : config_(config), m_(Vector::Zero(param_count)), v_(Vector::Zero(param_count)) {
+  config_.validate();
+}
+
+template <typename Scalar>
+void Adam<Scalar>::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads) {
+  if (params.size() != m_.size() || grads.size() != m_.size()) {
+    std::fprintf(stderr, "%s:%d: Adam::step: params (%ld) and grads (%ld) must have %ld entries\n",
+                 __FILE__, __LINE__, long(params.size()), long(grads.size()), long(m_.size()));
+    std::abort();
+  }
+  ++step_;
+  const Scalar b1 = Scalar(config_.beta1);
+  const Scalar b2 = Scalar(config_.beta2);
+  // m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²
+  m_.array() = b1 * m_.array() + (Scalar(1) - b1) * grads.array();
+  v_.array() = b2 * v_.array() + (Scalar(1) - b2) * grads.array().square();
+  // θ ← θ − lr m̂ / (sqrt(v̂) + ε), m̂ = m / (1−β1^t), v̂ = v / (1−β2^t)
+  const double t = double(step_);
+  const Scalar m_scale = Scalar(config_.learning_rate / (1.0 - std::pow(config_.beta1, t)));
+  const Scalar v_scale = Scalar(1.0 / (1.0 - std::pow(config_.beta2, t)));
+  const Scalar eps = Scalar(config_.epsilon);
+  params.array() -= m_scale * m_.array() / ((v_scale * v_.array()).sqrt() + eps);
+}
+
+template <typename Scalar>
+void Adam<Scalar>::setState(const Eigen::Ref<const Vector>& m, const Eigen::Ref<const Vector>& v,
+                            long step_count) {
+  if (m.size() != m_.size() || v.size() != v_.size() || step_count < 0) {
+    std::fprintf(stderr, "%s:%d: Adam::setState: state of another size (%ld, %ld; expected %ld) or t < 0\n",
+                 __FILE__, __LINE__, long(m.size()), long(v.size()), long(m_.size()));
+    std::abort();
+  }
+  m_ = m;
+  v_ = v;
+  step_ = step_count;
+}
+
+template <typename Scalar>
+void Adam<Scalar>::reset() {
+  m_.setZero();
+  v_.setZero();
+  step_ = 0;
+}
+
+template <typename Scalar>
+void Adam<Scalar>::setLearningRate(double learning_rate) {
+  AdamConfig changed = config_;
+  changed.learning_rate = learning_rate;
+  changed.validate();
+  config_ = changed;
+}
+
+template class Adam<float>;
+template class Adam<double>;
+
+}  // namespace skillspace::agent
