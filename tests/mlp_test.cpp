@@ -303,6 +303,32 @@ TEST(Mlp, BatchLargerThanReservedGrowsAndEachColumnIsComputedIndependently) {
   }
 }
 
+// Wide layers and a large batch are split into tiles (several row, column and depth tiles in double);
+// the result must equal the plain Eigen expressions of forward and backward.
+TEST(Mlp, TiledProductsOfWideLayersEqualPlainEigenProducts) {
+  std::mt19937_64 rng(15);
+  const int in = 300, hidden = 130, out = 70, batch = 200;
+  Mlp<double> net(in, {hidden}, out, batch);
+  net.init(rng);
+  net.params() += 0.1 * randomMatrix(net.paramCount(), 1, rng);
+  const MatrixD x = randomMatrix(in, batch, rng);
+  const MatrixD c = randomMatrix(out, batch, rng);
+  net.zeroGrad();
+  const MatrixD y = net.forward(x);
+  const MatrixD grad_x = net.backward(c);
+
+  const MatrixD w0 = net.weights(0), w1 = net.weights(1);
+  const MatrixD pre = (w0 * x).colwise() + VectorD(net.bias(0));
+  const MatrixD h = (pre.array() > 0).select(pre, pre.array().exp() - 1.0);
+  const MatrixD y_plain = (w1 * h).colwise() + VectorD(net.bias(1));
+  const MatrixD delta0 = ((w1.transpose() * c).array() * (pre.array() > 0).select(1.0, pre.array().exp())).matrix();
+  EXPECT_LE((y - y_plain).norm(), 1e-12 * y_plain.norm());
+  EXPECT_LE((MatrixD(net.weightGrad(1)) - c * h.transpose()).norm(), 1e-12 * (c * h.transpose()).norm());
+  EXPECT_LE((MatrixD(net.weightGrad(0)) - delta0 * x.transpose()).norm(), 1e-12 * (delta0 * x.transpose()).norm());
+  EXPECT_LE((VectorD(net.biasGrad(0)) - delta0.rowwise().sum()).norm(), 1e-12 * delta0.rowwise().sum().norm());
+  EXPECT_LE((grad_x - w0.transpose() * delta0).norm(), 1e-12 * (w0.transpose() * delta0).norm());
+}
+
 TEST(Mlp, RejectsNonPositiveLayerSizes) {
   EXPECT_THROW(Mlp<float>(0, {100}, 3), std::invalid_argument);
   EXPECT_THROW(Mlp<float>(3, {100, 0}, 3), std::invalid_argument);
