@@ -13,25 +13,25 @@ using SimTK::MobilizerUIndex;
 
 void PointMassConfig::validate() const {
   const int n = static_cast<int>(directions_deg.size());
-  if (n < 1) throw std::invalid_argument("env.directions_deg must hold at least one direction, got []");
+  if (n < 1) throw std::invalid_argument("directions_deg must hold at least one direction, got []");
   const int needed = task_set == "multigoal" || task_set == "four-directions" ? 4
                      : task_set == "duplicate"                             ? 3
                      : task_set == "two-goal"                              ? 3
                                                                            : 1;
   if (n < needed)
-    throw std::invalid_argument("env.directions_deg must hold at least " + std::to_string(needed) +
+    throw std::invalid_argument("directions_deg must hold at least " + std::to_string(needed) +
                                 " directions for task_set \"" + task_set + "\", got " + std::to_string(n));
   if (task_set == "sequence") {
     if (sequence_first >= n || sequence_second >= n)
-      throw std::invalid_argument("env.sequence_first and env.sequence_second must index env.directions_deg "
+      throw std::invalid_argument("sequence_first and sequence_second must index directions_deg "
                                   "(0.." + std::to_string(n - 1) + "), got " + std::to_string(sequence_first) +
                                   " and " + std::to_string(sequence_second));
     if (sequence_first == sequence_second)
-      throw std::invalid_argument("env.sequence_first and env.sequence_second must differ, both are " +
+      throw std::invalid_argument("sequence_first and sequence_second must differ, both are " +
                                   std::to_string(sequence_first));
   }
   if (integrator == "semi-explicit-euler" && physics_step > control_period)
-    throw std::invalid_argument("env.physics_step must be <= env.control_period (" +
+    throw std::invalid_argument("physics_step must be <= control_period (" +
                                 std::to_string(control_period) + ") for the fixed-step integrator, got " +
                                 std::to_string(physics_step));
 }
@@ -65,7 +65,7 @@ TaskLayout makeTaskLayout(const PointMassConfig& c) {
     layout.rewarding = {{0, 1}};
     layout.sequence = true;
   } else {
-    throw std::invalid_argument("env.task_set: unknown task set \"" + c.task_set + "\"");
+    throw std::invalid_argument("task_set: unknown task set \"" + c.task_set + "\"");
   }
   return layout;
 }

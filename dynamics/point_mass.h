@@ -3,6 +3,14 @@
 // its z coordinate held at 0 by a constraint, a bounded 2-D force (Force::DiscreteForces), linear
 // damping on x and y, and an optional soft arena wall (a stiff linear spring beyond |x|, |y| > arena).
 // Dynamics: m dv/dt = F − c v (+ wall force).
+//
+// Accuracy (tests/point_mass_test.cpp): at integrator accuracy 1e-12 the trajectory is within 1e-9 m
+// of the closed form after 100 control steps, and within 1e-8 of SUNDIALS CVODE; the production
+// setting (RK-Merson, accuracy 1e-6, physics_step = control_period = 0.1 s) stays within 1e-5 m.
+//
+// Default layout (measured with `skillspace run pointmass-random --seeds 0-2 --set episodes=400`):
+// goals 0.8 m from the start, radius 0.3 m; uniformly random forces end a step inside a given goal
+// in about 4-5 % of episodes (17 % for "any of the four" in multigoal). reports/README.md has the table.
 #pragma once
 
 #include <memory>
@@ -30,9 +38,9 @@ struct PointMassConfig {
   int horizon = 50;               // steps per episode
   std::string integrator = "rk-merson";  // rk-merson (error-controlled) | semi-explicit-euler (fixed step)
   double accuracy = 1e-6;         // relative accuracy of the error-controlled integrator
-  double physics_step = 0.01;     // s: maximum (rk-merson) or fixed (semi-explicit-euler) step
-  double goal_distance = 1.0;     // m from the start to each goal centre
-  double goal_radius = 0.25;      // m
+  double physics_step = 0.1;      // s: maximum (rk-merson) or fixed (semi-explicit-euler) step
+  double goal_distance = 0.8;     // m from the start to each goal centre
+  double goal_radius = 0.3;       // m
   std::vector<double> directions_deg = {0.0, 90.0, 180.0, 270.0};
   double diagonal_deg = 45.0;
   int sequence_first = 0;         // index into directions_deg

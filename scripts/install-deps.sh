@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
   libsimbody-dev libeigen3-dev libnlopt-cxx-dev libsundials-dev
-  libcli11-dev libtomlplusplus-dev
+  libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgtest-dev googletest
   gnuplot-nox
 )

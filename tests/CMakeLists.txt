@@ -2,6 +2,10 @@
 # *_integration_test.cpp -> integration, *_slow_test.cpp -> slow, anything else -> unit.
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# The CVODE reference integrator runs as its own process: see tests/tools/cvode_point_mass.cpp.
+add_executable(cvode_point_mass tools/cvode_point_mass.cpp)
+target_link_libraries(cvode_point_mass PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial)
+
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(_src ${_tests})
   get_filename_component(_name ${_src} NAME_WE)
@@ -14,9 +18,10 @@ foreach(_src ${_tests})
   endif()
   add_executable(${_name} ${_src})
   target_compile_options(${_name} PRIVATE ${SKILLSPACE_COMPILE_OPTIONS})
-  target_link_libraries(${_name} PRIVATE skillspace_experiments GTest::gtest_main SUNDIALS::cvode SUNDIALS::nvecserial)
+  target_link_libraries(${_name} PRIVATE skillspace_experiments GTest::gtest_main)
   target_compile_definitions(${_name} PRIVATE
-    SKILLSPACE_BINARY="$<TARGET_FILE:skillspace>" SKILLSPACE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  add_dependencies(${_name} skillspace)
+    SKILLSPACE_BINARY="$<TARGET_FILE:skillspace>" SKILLSPACE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    SKILLSPACE_CVODE_REFERENCE="$<TARGET_FILE:cvode_point_mass>")
+  add_dependencies(${_name} skillspace cvode_point_mass)
   gtest_discover_tests(${_name} PROPERTIES LABELS ${_label} DISCOVERY_TIMEOUT 60)
 endforeach()

@@ -1,0 +1,232 @@
+#include "experiments/cli.h"
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "experiments/bench.h"
+#include "experiments/config_io.h"
+#include "experiments/study.h"
+#include "reports/atomic_file.h"
+#include "reports/run_directory.h"
+#include "skillspace_version.h"
+
+namespace skillspace::experiments {
+
+namespace fs = std::filesystem;
+
+std::vector<int> parseSeedList(const std::string& text) {
+  std::vector<int> seeds;
+  auto bad = [&](const std::string& why) {
+    return ConfigError("--seeds \"" + text + "\": " + why + "; expected e.g. 0-4 or 0,3,7");
+  };
+  auto toInt = [&](const std::string& s) {
+    if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos) throw bad("\"" + s + "\" is not a non-negative integer");
+    if (s.size() > 7) throw bad("seed " + s + " is too large (at most 9999999)");
+    return std::stoi(s);
+  };
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const auto comma = text.find(',', start);
+    const std::string part = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const auto dash = part.find('-');
+    if (dash == std::string::npos) {
+      seeds.push_back(toInt(part));
+    } else {
+      const int a = toInt(part.substr(0, dash)), b = toInt(part.substr(dash + 1));
+      if (b < a) throw bad("range " + part + " is empty");
+      if (b - a > 100000) throw bad("range " + part + " is too long");
+      for (int s = a; s <= b; ++s) seeds.push_back(s);
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return seeds;
+}
+
+namespace {
+
+struct RunArgs {
+  std::string target;
+  std::string out;
+  std::string seeds;
+  std::vector<std::string> sets;
+  int threads = 1;
+  bool quiet = false;
+  bool force = false;
+};
+
+// Loads the config table: a study name (its embedded defaults) or a TOML file.
+toml::table loadTable(const std::string& target, std::string& study_name) {
+  const bool is_file = target.size() > 5 && target.substr(target.size() - 5) == ".toml";
+  if (is_file) {
+    if (!fs::exists(target)) throw ConfigError("config file " + target + " does not exist");
+    std::string text;
+    try {
+      text = reports::readFile(target);
+    } catch (const std::exception& e) {
+      throw ConfigError(e.what());
+    }
+    toml::table t = parseToml(text, target);
+    const toml::node* s = t.get("study");
+    if (!s || !s->is_string())
+      throw ConfigError(target + ": the key `study` (a string naming the study, see `skillspace list`) is missing");
+    study_name = s->as_string()->get();
+    return t;
+  }
+  study_name = target;
+  makeStudy(target);  // throws for an unknown name
+  return parseToml(defaultConfigText(target), "experiments/configs/" + target + ".toml");
+}
+
+std::string joinArgs(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+int doRun(const RunArgs& a, const std::string& command_line) {
+  std::string study_name;
+  toml::table table = loadTable(a.target, study_name);
+  for (const auto& s : a.sets) applyOverride(table, s);
+  auto study = makeStudy(study_name);
+  study->configure(table);
+  if (!a.seeds.empty()) study->setSeeds(parseSeedList(a.seeds));
+  if (study->seeds().empty()) throw ConfigError("seeds: at least one seed is needed, got []");
+
+  const fs::path dir = a.out.empty() ? fs::path("out") / study_name : fs::path(a.out);
+  reports::prepareRunDirectory(dir, a.force);
+  reports::writeFileAtomic(dir / "config.toml",
+                           "# Resolved config of this run: `skillspace run " + (dir / "config.toml").string() +
+                               "` repeats it.\n" + study->resolvedConfig());
+
+  reports::RunManifest m;
+  m.study = study_name;
+  m.skillspace_version = SKILLSPACE_VERSION;
+  m.git_revision = SKILLSPACE_GIT_REVISION;
+  m.command_line = command_line;
+  m.seeds = study->seeds();
+  m.threads = a.threads;
+  m.cpu_model = reports::readCpuModel();
+  m.hostname = reports::readHostname();
+  m.start_time = reports::nowIso8601();
+  m.status = "running";
+  reports::writeManifest(dir, m);
+
+  RunContext ctx;
+  ctx.dir = dir;
+  ctx.seeds = study->seeds();
+  ctx.threads = a.threads;
+  ctx.quiet = a.quiet;
+  ctx.log = &std::cerr;
+  ctx.outputs = {"config.toml", "manifest.json"};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto finish = [&](const std::string& status) {
+    m.end_time = reports::nowIso8601();
+    m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    m.status = status;
+    m.outputs = ctx.outputs;
+    reports::writeManifest(dir, m);
+  };
+  try {
+    study->run(ctx);
+  } catch (const std::exception& e) {
+    finish(std::string("failed: ") + e.what());
+    throw;
+  }
+  finish("success");
+  if (!a.quiet) std::cerr << study_name << ": done in " << m.wall_seconds << " s; outputs in " << dir.string() << "\n";
+  std::cout << (dir / "summary.md").string() << "\n";
+  return 0;
+}
+
+int doReport(const std::string& dir) {
+  const fs::path d(dir);
+  if (!fs::exists(d / "manifest.json"))
+    throw ConfigError(dir + " is not a run directory (no manifest.json); pass the --out of a `skillspace run`");
+  reports::RunManifest m;
+  try {
+    m = reports::manifestFromJson(reports::readFile(d / "manifest.json"), (d / "manifest.json").string());
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(e.what());
+  }
+  auto study = makeStudy(m.study);
+  std::vector<std::string> written;
+  try {
+    written = study->report(d, std::cerr);
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(std::string("cannot report ") + dir + ": " + e.what());
+  }
+  for (const auto& f : written) std::cout << (d / f).string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int runCli(int argc, char** argv) {
+  CLI::App app{"skillspace: learn robot skill embeddings in Simbody physics (Hausman et al., ICLR 2018)"};
+  app.set_version_flag("--version", std::string("skillspace ") + SKILLSPACE_VERSION + " (git " + SKILLSPACE_GIT_REVISION + ")");
+  app.require_subcommand(1);
+
+  RunArgs run_args;
+  auto* run = app.add_subcommand("run", "Run a study (a name from `skillspace list`, or a TOML config file)");
+  run->add_option("study", run_args.target, "STUDY name or FILE.toml")->required();
+  run->add_option("--out", run_args.out, "Run directory (default out/<study>)");
+  run->add_option("--seeds", run_args.seeds, "Seeds, e.g. 0-4 or 0,3,7 (default: the config's `seeds`)");
+  run->add_option("--set", run_args.sets, "Override a config value: --set key.sub=value (repeatable; TOML value)");
+  run->add_option("--threads", run_args.threads, "Threads for actors and independent runs")->check(CLI::Range(1, 256));
+  run->add_flag("--quiet", run_args.quiet, "No progress output");
+  run->add_flag("--force", run_args.force, "Overwrite a run directory that holds an earlier run");
+
+  auto* list = app.add_subcommand("list", "List the studies, one line each");
+
+  std::string report_dir;
+  auto* report = app.add_subcommand("report", "Regenerate summary.md and figures from a run directory's CSV files");
+  report->add_option("run_dir", report_dir, "A run directory (the --out of `skillspace run`)")->required();
+
+  std::string bench_name;
+  BenchOptions bench_options;
+  auto* bench = app.add_subcommand("bench", "Benchmarks: " + [] {
+    std::string s;
+    for (const auto& n : benchNames()) s += (s.empty() ? "" : ", ") + n;
+    return s;
+  }() + " (default: all)");
+  bench->add_option("name", bench_name, "Benchmark name");
+  bench->add_flag("--csv", bench_options.csv, "CSV output");
+  bench->add_option("--repeats", bench_options.repeats, "Repeated measurements (median reported)")->check(CLI::Range(1, 1000));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  try {
+    if (*run) return doRun(run_args, joinArgs(argc, argv));
+    if (*list) {
+      for (const auto& s : studyRegistry()) std::cout << s.name << "\t" << s.description << "\n";
+      return 0;
+    }
+    if (*report) return doReport(report_dir);
+    if (*bench) {
+      if (bench_name.empty())
+        for (const auto& n : benchNames()) runBench(n, bench_options, std::cout);
+      else runBench(bench_name, bench_options, std::cout);
+      return 0;
+    }
+  } catch (const ConfigError& e) {
+    std::cerr << "skillspace: error: " << e.what() << "\n";
+    return 2;
+  } catch (const reports::RunDirectoryError& e) {
+    std::cerr << "skillspace: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "skillspace: failed: " << e.what() << "\n";
+    return 1;
+  }
+  return 1;
+}
+
+}  // namespace skillspace::experiments

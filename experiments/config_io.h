@@ -1,0 +1,136 @@
+// TOML configs mapped onto plain structs (DESIGN.md, "Conventions"). A config struct declares its
+// defaults at the members and lists every key once, in a template `visit`:
+//
+//   template <class V> void visit(V& v) {
+//     v.field("batch_size", batch_size, 1, 4096);          // int or double, inclusive range
+//     v.field("use_target", use_target);                    // bool
+//     v.field("family", family, {"gaussian", "bernoulli"}); // string with allowed choices
+//     v.field("goals", goals, -10.0, 10.0);                 // std::vector<double|int>, element range
+//     v.section("retrace", retrace);                        // a nested struct with its own visit
+//   }
+//   void validate() const;  // cross-field checks: throws std::invalid_argument naming the key
+//
+// The same `visit` drives reading (TomlReader: type and range checks, unknown keys rejected) and
+// writing (TomlWriter: the fully resolved config written into every run directory).
+#pragma once
+
+#include <initializer_list>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+namespace skillspace::experiments {
+
+// Bad user input in a config or on the command line: exit code 2 at the CLI.
+struct ConfigError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+// Calls validate() when the struct has one, prefixing its message with the section path.
+template <class S>
+auto callValidate(const S& s, const std::string& prefix, int) -> decltype(s.validate(), void()) {
+  try {
+    s.validate();
+  } catch (const std::invalid_argument& e) {
+    const std::string msg = e.what();
+    if (prefix.empty() || msg.rfind(prefix, 0) == 0) throw ConfigError(msg);
+    throw ConfigError(prefix + "." + msg);
+  }
+}
+template <class S>
+void callValidate(const S&, const std::string&, long) {}
+
+class TomlReader {
+ public:
+  TomlReader(const toml::table& table, std::string prefix);
+
+  void field(const char* key, int& value, int lo, int hi);
+  void field(const char* key, double& value, double lo, double hi);
+  void field(const char* key, bool& value);
+  void field(const char* key, std::string& value, std::initializer_list<const char*> choices);
+  void field(const char* key, std::string& value);  // any string
+  void field(const char* key, std::vector<double>& value, double lo, double hi);
+  void field(const char* key, std::vector<int>& value, int lo, int hi);
+  void field(const char* key, std::vector<std::string>& value, std::initializer_list<const char*> choices);
+
+  template <class S>
+  void section(const char* key, S& sub) {
+    seen_.insert(key);
+    const std::string path = join(key);
+    const toml::node* node = table_.get(key);
+    if (node && !node->is_table())
+      throw ConfigError(path + " must be a table ([" + path + "]), got " + describe(*node));
+    static const toml::table empty;
+    TomlReader reader(node ? *node->as_table() : empty, path);
+    sub.visit(reader);
+    reader.finish();
+    callValidate(sub, path, 0);
+  }
+
+  // Rejects keys that no field or section claimed.
+  void finish() const;
+
+  // "key = value" rendering of a node for messages: strings quoted, arrays inline.
+  static std::string describe(const toml::node& node);
+
+ private:
+  std::string join(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  const toml::node* claim(const char* key);
+  const toml::table& table_;
+  std::string prefix_;
+  std::set<std::string> seen_;
+};
+
+// Writes a config as TOML text in declaration order (scalars first, then [sections]), with numbers
+// in their shortest round-trip form.
+class TomlWriter {
+ public:
+  void field(const char* key, int value, int, int) { put(key, std::to_string(value)); }
+  void field(const char* key, double value, double, double) { put(key, number(value)); }
+  void field(const char* key, bool value) { put(key, value ? "true" : "false"); }
+  void field(const char* key, const std::string& value, std::initializer_list<const char*>) { put(key, quote(value)); }
+  void field(const char* key, const std::string& value) { put(key, quote(value)); }
+  void field(const char* key, const std::vector<double>& value, double, double);
+  void field(const char* key, const std::vector<int>& value, int, int);
+  void field(const char* key, const std::vector<std::string>& value, std::initializer_list<const char*>);
+  template <class S>
+  void section(const char* key, S& sub) {
+    TomlWriter writer;
+    sub.visit(writer);
+    sections_.emplace_back(key, std::move(writer));
+  }
+  std::string text(const std::string& prefix = "") const;
+  static std::string number(double x);
+  static std::string quote(const std::string& s);
+
+ private:
+  void put(const char* key, std::string value) { values_.emplace_back(key, std::move(value)); }
+  std::vector<std::pair<std::string, std::string>> values_;
+  std::vector<std::pair<std::string, TomlWriter>> sections_;
+};
+
+// Reads `config` from `table` (all keys optional; defaults stay), checks it and validates it.
+template <class Config>
+void readConfig(const toml::table& table, Config& config) {
+  TomlReader reader(table, "");
+  config.visit(reader);
+  reader.finish();
+  callValidate(config, "", 0);
+}
+
+template <class Config>
+std::string writeConfig(Config& config) {
+  TomlWriter writer;
+  config.visit(writer);
+  return writer.text();
+}
+
+// Parses TOML text; a syntax error becomes a ConfigError naming the source, line and column.
+toml::table parseToml(const std::string& text, const std::string& source);
+// Applies one `--set key=value` override (dotted key; the value is TOML, or else a bare string).
+void applyOverride(toml::table& table, const std::string& assignment);
+
+}  // namespace skillspace::experiments

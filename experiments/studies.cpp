@@ -1,0 +1,40 @@
+// The registry of studies shown by `skillspace list`.
+#include <map>
+
+#include "experiments/pointmass_random.h"
+#include "experiments/study.h"
+
+namespace skillspace::experiments {
+
+const std::map<std::string, std::string>& embeddedConfigs();  // generated from experiments/configs/
+
+const std::vector<StudyInfo>& studyRegistry() {
+  static const std::vector<StudyInfo> registry = [] {
+    std::vector<StudyInfo> r;
+    auto add = [&](std::function<std::unique_ptr<Study>()> make) {
+      auto s = make();
+      r.push_back({s->name(), s->description(), make});
+    };
+    add(makePointMassRandomStudy);
+    return r;
+  }();
+  return registry;
+}
+
+std::unique_ptr<Study> makeStudy(const std::string& name) {
+  std::string known;
+  for (const auto& s : studyRegistry()) {
+    if (s.name == name) return s.make();
+    known += (known.empty() ? "" : ", ") + s.name;
+  }
+  throw ConfigError("unknown study \"" + name + "\"; known studies: " + known + " (see `skillspace list`)");
+}
+
+std::string defaultConfigText(const std::string& name) {
+  const auto& configs = embeddedConfigs();
+  auto it = configs.find(name);
+  if (it == configs.end()) throw ConfigError("no default config for study \"" + name + "\" in experiments/configs/");
+  return it->second;
+}
+
+}  // namespace skillspace::experiments

@@ -1,0 +1,74 @@
+// A study: a named experiment with a TOML config (experiments/configs/<name>.toml holds its
+// defaults), a runner that writes CSV into a run directory, and a report that regenerates
+// summary.md (and figures) from those CSVs alone.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <iosfwd>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "experiments/config_io.h"
+
+namespace skillspace::experiments {
+
+struct RunContext {
+  std::filesystem::path dir;  // the run directory (exists, empty of earlier runs or --force)
+  std::vector<int> seeds;
+  int threads = 1;
+  bool quiet = false;
+  std::ostream* log = nullptr;         // where progress and notes go (stderr at the CLI)
+  std::vector<std::string> outputs;    // files written, relative to dir (for the manifest)
+};
+
+class Study {
+ public:
+  virtual ~Study() = default;
+  virtual std::string name() const = 0;
+  virtual std::string description() const = 0;
+  // Reads the study's config from a parsed table; throws ConfigError on bad input.
+  virtual void configure(const toml::table& table) = 0;
+  // The fully resolved config (every key, defaults included) for config.toml.
+  virtual std::string resolvedConfig() = 0;
+  virtual std::vector<int> seeds() const = 0;
+  virtual void setSeeds(const std::vector<int>& seeds) = 0;
+  virtual void run(RunContext& context) = 0;
+  // Regenerates summary.md (and figures) from the CSVs in `dir`; returns the files written.
+  virtual std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) = 0;
+};
+
+// A study whose config is the struct Config (with the visit/validate convention of config_io.h;
+// Config has members `std::string study` and `std::vector<int> seeds`).
+template <class Config>
+class ConfiguredStudy : public Study {
+ public:
+  void configure(const toml::table& table) override {
+    Config c;
+    readConfig(table, c);
+    config_ = c;
+  }
+  std::string resolvedConfig() override { return writeConfig(config_); }
+  std::vector<int> seeds() const override { return config_.seeds; }
+  void setSeeds(const std::vector<int>& seeds) override { config_.seeds = seeds; }
+  const Config& config() const { return config_; }
+
+ protected:
+  Config config_;
+};
+
+struct StudyInfo {
+  std::string name;
+  std::string description;
+  std::function<std::unique_ptr<Study>()> make;
+};
+
+// Every study `skillspace list` shows, in order.
+const std::vector<StudyInfo>& studyRegistry();
+// Finds a study by name; throws ConfigError listing the known names.
+std::unique_ptr<Study> makeStudy(const std::string& name);
+// The default config text of a study (experiments/configs/<name>.toml, embedded at build time).
+std::string defaultConfigText(const std::string& name);
+
+}  // namespace skillspace::experiments

@@ -1,0 +1,35 @@
+// Atomic file output: write to a temporary name in the same directory, flush, then rename, so that
+// a reader (or a crash) never sees a half-written file and an earlier version stays valid until then.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace skillspace::reports {
+
+// Writes `content` to `path` atomically. Throws std::runtime_error naming the path on failure.
+void writeFileAtomic(const std::filesystem::path& path, const std::string& content);
+
+// Reads a whole file; throws std::runtime_error naming the path if it cannot be read.
+std::string readFile(const std::filesystem::path& path);
+
+// A stream to `path + ".tmp"` that becomes `path` on commit(); destroyed without commit, the
+// temporary is removed and `path` is untouched.
+class AtomicOfstream {
+ public:
+  explicit AtomicOfstream(std::filesystem::path path, std::ios::openmode mode = std::ios::out);
+  ~AtomicOfstream();
+  AtomicOfstream(const AtomicOfstream&) = delete;
+  AtomicOfstream& operator=(const AtomicOfstream&) = delete;
+  std::ofstream& stream() { return out_; }
+  const std::filesystem::path& path() const { return path_; }
+  void commit();
+
+ private:
+  std::filesystem::path path_, tmp_;
+  std::ofstream out_;
+  bool committed_ = false;
+};
+
+}  // namespace skillspace::reports

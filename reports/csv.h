@@ -1,0 +1,51 @@
+// The one CSV writer (and reader) of every run output: a header row, then one observation per row.
+// Numbers are written in the shortest form that reads back to the same double. Files are written
+// atomically (see atomic_file.h): a run that stops early leaves no half-written CSV.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "reports/atomic_file.h"
+
+namespace skillspace::reports {
+
+using CsvValue = std::variant<std::string, long long, double>;
+
+class CsvWriter {
+ public:
+  CsvWriter(const std::filesystem::path& path, std::vector<std::string> header);
+  // Appends one row; its size must equal the header's (throws std::logic_error otherwise).
+  void row(const std::vector<CsvValue>& values);
+  // Renames the file into place. Without close(), the destructor discards the rows.
+  void close();
+  std::size_t rowCount() const { return rows_; }
+  const std::vector<std::string>& header() const { return header_; }
+
+ private:
+  AtomicOfstream out_;
+  std::vector<std::string> header_;
+  std::size_t rows_ = 0;
+};
+
+// Formats a double in the shortest round-trip form ("nan", "inf", "-inf" for non-finite values).
+std::string formatNumber(double x);
+// Quotes a field when it holds a comma, quote or newline (RFC 4180).
+std::string quoteCsvField(std::string_view s);
+
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  // The index of a column; throws std::runtime_error naming the file and the column when absent.
+  std::size_t column(const std::string& name) const;
+  std::string source;  // the file it came from, for messages
+};
+
+// Reads a CSV written by CsvWriter (RFC 4180 quoting). Throws std::runtime_error naming the file and
+// line on a malformed file (a row whose field count differs from the header's).
+CsvTable readCsv(const std::filesystem::path& path);
+
+}  // namespace skillspace::reports

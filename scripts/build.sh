@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Configures and builds skillspace into build/ (Release, -march=native unless SKILLSPACE_NATIVE=OFF).
+# Extra CMake arguments pass through: scripts/build.sh -DSKILLSPACE_NATIVE=OFF
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build_dir=${SKILLSPACE_BUILD_DIR:-build}
+jobs=${SKILLSPACE_JOBS:-$(nproc)}
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+cmake --build "$build_dir" -j"$jobs"
+echo "build: $build_dir/skillspace" >&2

@@ -1,0 +1,115 @@
+// TOML configs: type, range and unknown-key errors name the key and the value; the resolved config
+// written by TomlWriter reads back to the same struct; --set overrides.
+#include <gtest/gtest.h>
+
+#include "dynamics/point_mass.h"
+#include "experiments/config_io.h"
+#include "experiments/pointmass_random.h"
+
+using namespace skillspace::experiments;
+
+namespace {
+
+std::string errorOf(const std::string& text) {
+  PointMassRandomConfig c;
+  try {
+    readConfig(parseToml(text, "test.toml"), c);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(ConfigIo, UnknownKeyIsNamed) {
+  const std::string e = errorOf("[env]\nmas = 2.0\n");
+  EXPECT_NE(e.find("unknown key env.mas"), std::string::npos) << e;
+}
+
+TEST(ConfigIo, UnknownTopLevelKeyIsNamed) {
+  EXPECT_NE(errorOf("episods = 3\n").find("unknown key episods"), std::string::npos);
+}
+
+TEST(ConfigIo, WrongTypeNamesKeyAllowedRangeAndValue) {
+  const std::string e = errorOf("episodes = \"abc\"\n");
+  EXPECT_EQ(e, "episodes must be an integer in [1, 10000000], got \"abc\"");
+}
+
+TEST(ConfigIo, OutOfRangeNamesKeyAndValue) {
+  const std::string e = errorOf("[env]\nmass = -1.0\n");
+  EXPECT_NE(e.find("env.mass must be a number in [0.001, 1000], got -1"), std::string::npos) << e;
+}
+
+TEST(ConfigIo, BadChoiceListsTheChoices) {
+  const std::string e = errorOf("[env]\nintegrator = \"euler\"\n");
+  EXPECT_NE(e.find("env.integrator must be one of \"rk-merson\", \"semi-explicit-euler\", got \"euler\""),
+            std::string::npos)
+      << e;
+}
+
+TEST(ConfigIo, ArrayElementOfWrongTypeIsNamed) {
+  const std::string e = errorOf("seeds = [0, \"x\"]\n");
+  EXPECT_NE(e.find("seeds must be an array of integers"), std::string::npos) << e;
+}
+
+TEST(ConfigIo, SectionGivenAsValueIsAnError) {
+  EXPECT_NE(errorOf("env = 3\n").find("env must be a table"), std::string::npos);
+}
+
+TEST(ConfigIo, ValidateErrorsCarryTheSectionPath) {
+  const std::string e = errorOf("task_sets = [\"sequence\"]\n[env]\nsequence_first = 1\nsequence_second = 1\n");
+  EXPECT_NE(e.find("env.sequence_first"), std::string::npos) << e;
+}
+
+TEST(ConfigIo, SyntaxErrorNamesFileAndLine) {
+  try {
+    parseToml("a = 1\nb = = 2\n", "bad.toml");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("bad.toml:2:", 0), 0u) << e.what();
+  }
+}
+
+TEST(ConfigIo, IntegersAreAcceptedForNumbers) {
+  PointMassRandomConfig c;
+  readConfig(parseToml("[env]\nmass = 2\n", "t"), c);
+  EXPECT_EQ(c.env.mass, 2.0);
+}
+
+TEST(ConfigIo, ResolvedConfigReadsBackIdentically) {
+  PointMassRandomConfig a;
+  a.episodes = 17;
+  a.seeds = {3, 5};
+  a.env.mass = 0.1;  // not exactly representable: must survive the round trip
+  a.env.accuracy = 1e-7;
+  a.env.directions_deg = {10.5, 99.25, 181.0, 275.0};
+  const std::string text = writeConfig(a);
+  PointMassRandomConfig b;
+  readConfig(parseToml(text, "resolved"), b);
+  EXPECT_EQ(writeConfig(b), text);
+  EXPECT_EQ(b.env.mass, 0.1);
+  EXPECT_EQ(b.env.accuracy, 1e-7);
+  EXPECT_EQ(b.seeds, (std::vector<int>{3, 5}));
+  EXPECT_EQ(b.env.directions_deg, a.env.directions_deg);
+}
+
+TEST(ConfigIo, OverrideSetsDottedKeysWithTomlValues) {
+  toml::table t = parseToml("[env]\nmass = 1.0\n", "t");
+  applyOverride(t, "env.mass=2.5");
+  applyOverride(t, "episodes=9");
+  applyOverride(t, "env.integrator=semi-explicit-euler");  // a bare string
+  applyOverride(t, "seeds=[1, 2]");
+  PointMassRandomConfig c;
+  readConfig(t, c);
+  EXPECT_EQ(c.env.mass, 2.5);
+  EXPECT_EQ(c.episodes, 9);
+  EXPECT_EQ(c.env.integrator, "semi-explicit-euler");
+  EXPECT_EQ(c.seeds, (std::vector<int>{1, 2}));
+}
+
+TEST(ConfigIo, OverrideWithoutEqualsIsAnError) {
+  toml::table t;
+  EXPECT_THROW(applyOverride(t, "env.mass"), ConfigError);
+  EXPECT_THROW(applyOverride(t, "env..mass=1"), ConfigError);
+}

@@ -1,0 +1,229 @@
+// The Simbody point mass against the closed-form solution of m dv/dt = F − c v and against a SUNDIALS
+// CVODE integration of the same ODE; rewards and task sets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "dynamics/point_mass.h"
+
+using skillspace::Rng;
+using skillspace::dynamics::PointMass;
+using skillspace::dynamics::PointMassConfig;
+
+namespace {
+
+// Closed form over one control period with constant force F:
+//   v(t) = F/c + (v0 − F/c) e^{−ct/m},  x(t) = x0 + (F/c) t + (v0 − F/c)(m/c)(1 − e^{−ct/m}).
+void closedFormStep(double m, double c, double F, double dt, double& x, double& v) {
+  const double vinf = F / c, e = std::exp(-c * dt / m);
+  x = x + vinf * dt + (v - vinf) * (m / c) * (1 - e);
+  v = vinf + (v - vinf) * e;
+}
+
+// Piecewise-constant forces for 100 steps, deterministic and inside the bound.
+Eigen::Vector2d forceAt(int k) { return {0.9 * std::sin(0.37 * k), 0.8 * std::cos(0.23 * k + 1.0)}; }
+
+PointMassConfig freeConfig() {
+  PointMassConfig c;
+  c.task_set = "four-directions";
+  c.mass = 1.7;
+  c.damping = 0.6;
+  c.wall_stiffness = 0;  // no wall: the ODE is linear
+  c.horizon = 1000;
+  return c;
+}
+
+double maxErrorAgainstClosedForm(const PointMassConfig& c, int steps) {
+  PointMass env(c);
+  env.resetTo(0, {0.1, -0.2}, {0.3, 0.05});
+  double x[2] = {0.1, -0.2}, v[2] = {0.3, 0.05}, err = 0;
+  for (int k = 0; k < steps; ++k) {
+    const Eigen::Vector2d f = forceAt(k);
+    env.step(f);
+    for (int i = 0; i < 2; ++i) closedFormStep(c.mass, c.damping, f[i], c.control_period, x[i], v[i]);
+    err = std::max(err, std::hypot(env.getPosition()[0] - x[0], env.getPosition()[1] - x[1]));
+  }
+  return err;
+}
+
+}  // namespace
+
+TEST(PointMass, MatchesClosedFormWithinOneNanometreAtTightAccuracy) {
+  PointMassConfig c = freeConfig();
+  c.accuracy = 1e-12;
+  c.physics_step = 0.01;
+  EXPECT_LE(maxErrorAgainstClosedForm(c, 100), 1e-9);
+}
+
+TEST(PointMass, ProductionIntegratorStaysWithinItsDocumentedBound) {
+  // point_mass.h documents it: the default (RK-Merson, accuracy 1e-6, step = control period) stays within
+  // 1e-5 m of the closed form over 100 control steps.
+  PointMassConfig c = freeConfig();
+  const PointMassConfig defaults;
+  c.accuracy = defaults.accuracy;
+  c.physics_step = defaults.physics_step;
+  EXPECT_LE(maxErrorAgainstClosedForm(c, 100), 1e-5);
+}
+
+TEST(PointMass, MatchesSundialsCvodeOnTheSameOde) {
+  // CVODE runs in its own process (tests/tools/cvode_point_mass.cpp says why).
+  PointMassConfig c = freeConfig();
+  c.accuracy = 1e-12;
+  c.physics_step = 0.01;
+  PointMass env(c);
+  env.resetTo(0, {0.1, -0.2}, {0.3, 0.05});
+  const int steps = 100;
+  const std::string input = ::testing::TempDir() + "cvode_input.txt";
+  {
+    std::ofstream in(input);
+    in.precision(17);
+    in << c.mass << " " << c.damping << " " << c.control_period << " " << steps << " 0.1 -0.2 0.3 0.05\n";
+    for (int k = 0; k < steps; ++k) in << forceAt(k)[0] << " " << forceAt(k)[1] << "\n";
+  }
+  FILE* p = popen((std::string(SKILLSPACE_CVODE_REFERENCE) + " < " + input).c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  double err = 0;
+  int lines = 0;
+  for (int k = 0; k < steps; ++k) {
+    double s[4];
+    if (std::fscanf(p, "%lf %lf %lf %lf", &s[0], &s[1], &s[2], &s[3]) != 4) break;
+    ++lines;
+    env.step(forceAt(k));
+    err = std::max(err, std::hypot(env.getPosition()[0] - s[0], env.getPosition()[1] - s[1]));
+    err = std::max(err, std::hypot(env.getVelocity()[0] - s[2], env.getVelocity()[1] - s[3]));
+  }
+  ASSERT_EQ(pclose(p), 0);
+  ASSERT_EQ(lines, steps);
+  EXPECT_LE(err, 1e-8);
+}
+
+TEST(PointMass, SpecDescribesEachTaskSet) {
+  struct Expect { const char* set; int tasks, obs; };
+  for (const Expect e : {Expect{"multigoal", 1, 4}, Expect{"duplicate", 4, 4}, Expect{"two-goal", 2, 4},
+                         Expect{"four-directions", 4, 4}, Expect{"diagonal", 1, 4}, Expect{"sequence", 1, 5}}) {
+    PointMassConfig c;
+    c.task_set = e.set;
+    PointMass env(c);
+    EXPECT_EQ(env.spec().task_count, e.tasks) << e.set;
+    EXPECT_EQ(env.spec().observation_size, e.obs) << e.set;
+    EXPECT_EQ(env.spec().action_size, 2);
+    EXPECT_EQ(env.spec().action_high[0], c.force_bound);
+    EXPECT_EQ(env.spec().horizon, c.horizon);
+  }
+}
+
+TEST(PointMass, RewardIsPaidOnlyInsideTheTasksGoal) {
+  PointMassConfig c;
+  c.task_set = "duplicate";
+  PointMass env(c);
+  const double d = c.goal_distance;
+  const Eigen::Vector2d right(d, 0), up(0, d), left(-d, 0), origin(0, 0);
+  // Tasks 0 and 2 share the right goal; task 1 is up, task 3 left.
+  EXPECT_EQ(env.calcReward(0, right, false), 1.0);
+  EXPECT_EQ(env.calcReward(2, right, false), 1.0);
+  EXPECT_EQ(env.calcReward(1, right, false), 0.0);
+  EXPECT_EQ(env.calcReward(1, up, false), 1.0);
+  EXPECT_EQ(env.calcReward(3, left, false), 1.0);
+  EXPECT_EQ(env.calcReward(3, up, false), 0.0);
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(env.calcReward(t, origin, false), 0.0);
+  // Just inside and just outside the radius.
+  EXPECT_EQ(env.calcReward(0, {d + 0.99 * c.goal_radius, 0}, false), 1.0);
+  EXPECT_EQ(env.calcReward(0, {d + 1.01 * c.goal_radius, 0}, false), 0.0);
+}
+
+TEST(PointMass, MultigoalRewardsAllFourGoals) {
+  PointMassConfig c;
+  PointMass env(c);
+  const double d = c.goal_distance;
+  for (const Eigen::Vector2d p : {Eigen::Vector2d(d, 0), Eigen::Vector2d(0, d), Eigen::Vector2d(-d, 0), Eigen::Vector2d(0, -d)})
+    EXPECT_EQ(env.calcReward(0, p, false), 1.0);
+  EXPECT_EQ(env.calcReward(0, {d, d}, false), 0.0);
+}
+
+TEST(PointMass, SequencePaysTheSecondGoalOnlyAfterTheFirst) {
+  PointMassConfig c;
+  c.task_set = "sequence";
+  c.damping = 0;
+  c.wall_stiffness = 0;
+  PointMass env(c);
+  const double d = c.goal_distance;
+  // Start inside the second goal (up) at rest: no reward, the flag stays 0.
+  env.resetTo(0, {0, d}, {0, 0});
+  auto r = env.step(Eigen::Vector2d::Zero());
+  EXPECT_EQ(r.reward, 0.0);
+  EXPECT_EQ(r.observation[4], 0.0);
+  // Start inside the first goal (right): the one-off first reward, the flag becomes 1.
+  env.resetTo(0, {d, 0}, {0, 0});
+  r = env.step(Eigen::Vector2d::Zero());
+  EXPECT_EQ(r.reward, c.sequence_first_reward);
+  EXPECT_EQ(r.observation[4], 1.0);
+  r = env.step(Eigen::Vector2d::Zero());
+  EXPECT_EQ(r.reward, 0.0);  // paid once
+  EXPECT_EQ(env.calcReward(0, {0, d}, true), c.goal_reward);
+  EXPECT_EQ(env.calcReward(0, {0, d}, false), 0.0);
+}
+
+TEST(PointMass, EpisodeTruncatesAtTheHorizon) {
+  PointMassConfig c;
+  c.horizon = 7;
+  PointMass env(c);
+  Rng rng(3);
+  env.reset(0, rng);
+  for (int k = 1; k <= 7; ++k) {
+    const auto r = env.step(Eigen::Vector2d(0.1, 0.1));
+    EXPECT_EQ(r.truncated, k == 7);
+    EXPECT_FALSE(r.terminal);
+    if (k == 7) EXPECT_EQ(r.truncation_reason, "horizon");
+  }
+}
+
+TEST(PointMass, OutOfBoundActionsAreClippedAndCounted) {
+  PointMassConfig c = freeConfig();
+  c.damping = 0;
+  c.accuracy = 1e-12;
+  c.physics_step = 0.01;
+  PointMass env(c);
+  env.resetTo(0, {0, 0}, {0, 0});
+  env.step(Eigen::Vector2d(50.0, std::nan("")));  // clipped to (bound, 0)
+  EXPECT_EQ(env.counters().clipped_steps, 1);
+  // x = F t² / (2 m) with F = the bound.
+  EXPECT_NEAR(env.getPosition()[0], c.force_bound * 0.01 / (2 * c.mass), 1e-10);
+  EXPECT_NEAR(env.getPosition()[1], 0.0, 1e-12);
+  env.step(Eigen::Vector2d(0.5, 0.5));
+  EXPECT_EQ(env.counters().clipped_steps, 1);
+}
+
+TEST(PointMass, ArenaWallPushesBack) {
+  PointMassConfig c;
+  c.damping = 0;
+  c.horizon = 100;
+  PointMass env(c);
+  env.resetTo(0, {c.arena_half_width - 0.01, 0}, {1.0, 0});
+  double max_x = 0;
+  for (int k = 0; k < 30; ++k) max_x = std::max(max_x, env.step(Eigen::Vector2d::Zero()).observation[0]);
+  // Energy: ½ m v² = ½ k p² → penetration p = v √(m/k).
+  EXPECT_NEAR(max_x, c.arena_half_width + 1.0 * std::sqrt(c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(env.getVelocity()[0], 0.0);
+}
+
+TEST(PointMass, ResetIsReproducibleForTheSameSeed) {
+  PointMass a{PointMassConfig{}}, b{PointMassConfig{}};
+  Rng r1(42), r2(42);
+  EXPECT_EQ(a.reset(0, r1), b.reset(0, r2));
+  EXPECT_EQ(a.step(Eigen::Vector2d(0.3, -0.2)).observation, b.step(Eigen::Vector2d(0.3, -0.2)).observation);
+}
+
+TEST(PointMassConfig, ValidateNamesTheBadKey) {
+  PointMassConfig c;
+  c.task_set = "sequence";
+  c.sequence_first = 7;
+  try {
+    c.validate();
+    FAIL() << "expected an error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("sequence_first"), std::string::npos) << e.what();
+  }
+}
