@@ -1,0 +1,16 @@
+#include "analysis/inference_error.h"
+
+#include <stdexcept>
+
+namespace skillspace::analysis {
+
+std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z) {
+  if (inferred.rows() != z.size())
+    throw std::invalid_argument("calcInferenceError: inferred has " + std::to_string(inferred.rows()) +
+                                " rows, z has " + std::to_string(z.size()) + " dimensions");
+  std::vector<double> e(inferred.cols());
+  for (Eigen::Index t = 0; t < inferred.cols(); ++t) e[t] = (inferred.col(t) - z).cwiseAbs().mean();
+  return e;
+}
+
+}  // namespace skillspace::analysis

@@ -1,0 +1,21 @@
+// The inference error of appendix A.6, Fig. 5 top. For an episode generated with the embedding sample z
+// (held for the episode), at each step t:
+//
+//   e_t = (1/d) Σ_k | E_q[z_k | a_t, s_t^H] − z_k |
+//
+// i.e. the absolute difference between the inference network's mean and the z that generated the
+// episode, averaged over the d dimensions of z (for a Bernoulli embedding E_q[z_k] is the bit's
+// probability). Without the regularizer (α2 = 0) the inference network, trained as a probe, can only
+// predict the mean of p(z|t) from behaviour that does not depend on z, which leaves a constant residual
+// of about E|z − E[z]|; with it, behaviour varies with z and the error falls along the episode.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace skillspace::analysis {
+
+// inferred: d × steps matrix of E_q[z | a_t, s_t^H]; z: the generating sample (d).
+std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z);
+
+}  // namespace skillspace::analysis
