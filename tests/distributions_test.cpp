@@ -347,7 +347,9 @@ TEST(Bernoulli, HardSampleIsTheRelaxedSampleThresholdedAtOneHalf) {
   Bits::sampleNoise(rng, noise);
   Bits::relaxedSample(logits, noise, 0.7, z_soft, z_hard);
   for (Eigen::Index i = 0; i < z_soft.size(); ++i) {
-    if (std::abs(z_soft.data()[i] - 0.5) > 1e-12) EXPECT_EQ(z_hard.data()[i], z_soft.data()[i] > 0.5 ? 1.0 : 0.0);
+    if (std::abs(z_soft.data()[i] - 0.5) > 1e-12) {
+      EXPECT_EQ(z_hard.data()[i], z_soft.data()[i] > 0.5 ? 1.0 : 0.0);
+    }
     EXPECT_GT(z_soft.data()[i], 0.0);
     EXPECT_LT(z_soft.data()[i], 1.0);
   }
