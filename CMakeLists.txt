@@ -28,7 +28,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
-set(SKILLSPACE_COMPILE_OPTIONS -Wall -Wextra -Wno-deprecated-declarations)
+# -Wno-maybe-uninitialized: GCC 12 reports spurious ones inside Eigen's AVX-512 reductions.
+set(SKILLSPACE_COMPILE_OPTIONS -Wall -Wextra -Wno-deprecated-declarations -Wno-maybe-uninitialized)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   list(APPEND SKILLSPACE_COMPILE_OPTIONS -O3)
 endif()
