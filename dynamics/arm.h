@@ -26,7 +26,7 @@ struct ArmConfig {
   std::vector<double> link_masses = {0.7477, 0.99, 0.6763, 0.4264, 0.4264, 0.99};
   double link_radius = 0.04;      // m, the uniform-cylinder inertia of each link
   double finger_length = 0.08;    // m, proximal + distal phalanx as one rigid link
-  double finger_mass = 0.03;      // kg, includes the reflected finger-actuator inertia (see README)
+  double finger_mass = 0.1;       // kg, includes the reflected finger-actuator inertia (see README)
   double finger_open_deg = 30.0;  // outward tilt of an open finger (q = 0)
   double palm_radius = 0.035;     // m, finger hinges on a circle around the hand axis
   double tip_radius = 0.012;      // m, contact spheres on each finger (middle and tip)
@@ -38,8 +38,8 @@ struct ArmConfig {
   std::vector<double> limits_lower_deg = {-170, -133, -161, -170, -170, -170, 0, 0, 0};
   std::vector<double> limits_upper_deg = {170, 133, 161, 170, 170, 170, 75, 75, 75};
   std::vector<double> damping = {0.5, 0.5, 0.5, 0.1, 0.1, 0.1, 0.01, 0.01, 0.01};  // N m s/rad
-  double stop_stiffness = 200.0;  // N m/rad
-  double stop_dissipation = 0.5;  // s/rad (Hunt–Crossley d)
+  double stop_stiffness = 100.0;  // N m/rad
+  double stop_dissipation = 0.05; // s/rad (Hunt–Crossley d; k δ d / I_finger bounds the fixed step)
 
   template <class V>
   void visit(V& v) {

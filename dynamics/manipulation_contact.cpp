@@ -121,7 +121,10 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     const double slip = vt.norm();
     double mu = 0;
     if (!lossless_ && slip > 0) {
-      const double vr = slip / cfg_.transition_velocity;
+      const double v_tr = cfg_.max_friction_slope > 0
+                              ? std::max(cfg_.transition_velocity, cfg_.mu_static * fn / cfg_.max_friction_slope)
+                              : cfg_.transition_velocity;
+      const double vr = slip / v_tr;
       mu = vr < 1 ? cfg_.mu_static * (2 - vr) * vr
                   : cfg_.mu_dynamic + (cfg_.mu_static - cfg_.mu_dynamic) / (1 + (vr - 1) * (vr - 1));
     }

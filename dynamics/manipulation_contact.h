@@ -7,6 +7,7 @@
 // Per contact, δ penetration, n normal, v the relative velocity of the pushed body at the contact point:
 //   f_n = max(0, k δ + c δ̇)                            (Kelvin–Voigt, push only)
 //   f_t = −μ(|v_t|) f_n v_t/|v_t|,  μ(v) = μ_s (2 − v/v_tr) v/v_tr  for v < v_tr,
+//         v_tr = max(transition_velocity, μ_s f_n / max_friction_slope)
 //         μ_d + (μ_s − μ_d)/(1 + (v/v_tr − 1)²) beyond  (regularized Coulomb; no true stiction)
 //   PE = ½ k δ²,   P_diss = (f_n − k δ) δ̇ + μ f_n |v_t| ≥ 0
 #pragma once
@@ -20,12 +21,15 @@
 namespace skillspace::dynamics {
 
 struct ContactConfig {
-  double stiffness = 2e4;            // N/m per contact point
-  double damping = 20.0;             // N s/m per contact point
+  double stiffness = 5e3;            // N/m per contact point
+  double damping = 10.0;             // N s/m per contact point
   double mu_static = 1.0;
   double mu_dynamic = 0.8;
-  double transition_velocity = 0.01;  // m/s
+  double transition_velocity = 0.02;  // m/s
   double block_stiffness_scale = 1.0; // block-vs-static pairs use stiffness × this
+  // Cap on the friction's slope μ_s f_n / v_tr (N s/m): under heavy load the transition velocity grows to
+  // μ_s f_n / cap, so the fixed-step integrator stays stable on the light fingers (0 disables the cap).
+  double max_friction_slope = 20.0;
 
   template <class V>
   void visit(V& v) {
@@ -35,6 +39,7 @@ struct ContactConfig {
     v.field("contact.mu_dynamic", mu_dynamic, 0.0, 10.0);
     v.field("contact.transition_velocity", transition_velocity, 1e-6, 10.0);
     v.field("contact.block_stiffness_scale", block_stiffness_scale, 1e-3, 1e3);
+    v.field("contact.max_friction_slope", max_friction_slope, 0.0, 1e9);
   }
   void validate() const;
 };

@@ -64,27 +64,6 @@ class StringForce : public SimTK::Force::Custom::Implementation {
   double L_, k_;
 };
 
-// P_diss of the joint element and the contact, as a Velocity-stage measure (integrated into a z state).
-class DissipatedPower : public SimTK::Measure {
- public:
-  class Impl : public SimTK::Measure::Implementation {
-   public:
-    Impl(const ArmJointForces* joints, const ManipulationContact* contact)
-        : SimTK::Measure::Implementation(1), joints_(joints), contact_(contact) {}
-    Impl* cloneVirtual() const override { return new Impl(*this); }
-    int getNumTimeDerivativesVirtual() const override { return 0; }
-    SimTK::Stage getDependsOnStageVirtual(int) const override { return Stage::Velocity; }
-    void calcCachedValueVirtual(const SimTK::State& s, int, SimTK::Real& value) const override {
-      value = joints_->calcDissipatedPower(s) + contact_->calcDissipatedPower(s);
-    }
-
-   private:
-    const ArmJointForces* joints_;
-    const ManipulationContact* contact_;
-  };
-  DissipatedPower(SimTK::Subsystem& sub, Impl* impl) : SimTK::Measure(sub, impl, SetHandle()) {}
-};
-
 }  // namespace
 
 struct ManipulationScene::Impl {
@@ -106,7 +85,8 @@ struct ManipulationScene::Impl {
   SimTK::Force::Custom string;
   SimTK::Constraint::PointOnLine rail_line;
   SimTK::Constraint::ConstantOrientation rail_orientation;
-  SimTK::Measure::Integrate dissipated;
+  double dissipated = 0;   // ∫ P_diss dt (track_energy): trapezoid over the integrator's internal steps
+  double power = 0;        // P_diss at the current state
   std::unique_ptr<SimTK::Integrator> integ;
   std::unique_ptr<SimTK::TimeStepper> stepper;
   SimTK::State default_state;
@@ -117,6 +97,7 @@ struct ManipulationScene::Impl {
   int step_count = 0;
   bool rail_engaged = false;
   bool failed = false;
+  std::string last_error;
   double rest_z = 0;
 
   explicit Impl(const SceneConfig& c) : config(c) {
@@ -153,12 +134,10 @@ struct ManipulationScene::Impl {
                                                  Vec3(config.rail_x, config.centre_y, 0), block, Vec3(0));
       rail_orientation = SimTK::Constraint::ConstantOrientation(matter.Ground(), Rotation(), block, Rotation());
     }
-    if (config.track_energy) {
-      DissipatedPower power(forces, new DissipatedPower::Impl(joint_forces, contact));
-      dissipated = SimTK::Measure::Integrate(forces, power, SimTK::Measure::Constant(forces, 0.0));
-    }
     system.realizeTopology();
     default_state = system.getDefaultState();
+    system.realizeModel(default_state);
+    system.realize(default_state, Stage::Instance);
     scratch = default_state;
 
     if (config.integrator == "rk-merson") {
@@ -174,7 +153,7 @@ struct ManipulationScene::Impl {
       integ->setAccuracy(config.accuracy);
       integ->setMaximumStepSize(config.physics_step);
     }
-    integ->setReturnEveryInternalStep(false);
+    integ->setReturnEveryInternalStep(config.track_energy);
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     rest_z = h;
 
@@ -258,6 +237,25 @@ struct ManipulationScene::Impl {
   }
 
   const SimTK::State& getState() const { return integ->getState(); }
+  double calcPower(const SimTK::State& s) const {
+    return joint_forces->calcDissipatedPower(s) + contact->calcDissipatedPower(s);
+  }
+
+  // One control period. With track_energy the integrator returns after every internal step and
+  // E_diss += ½ (P_k + P_k+1) Δt (trapezoid; the error is O(Δt²) of the error-controlled steps).
+  void advance(double t_end) {
+    if (!config.track_energy) {
+      stepper->stepTo(t_end);
+      return;
+    }
+    while (integ->getTime() < t_end - 1e-12) {
+      const double t0 = integ->getTime();
+      integ->stepTo(t_end);
+      const double p = calcPower(integ->getState());
+      dissipated += 0.5 * (power + p) * (integ->getTime() - t0);
+      power = p;
+    }
+  }
 
   // Applies the task's Instance-stage choices (obstacles, spring, string, rail) to s.
   void applyTask(int t, SimTK::State& s) {
@@ -288,8 +286,9 @@ struct ManipulationScene::Impl {
     block.setQToFitTransform(s, X_GK);
     block.setUToFitVelocity(s, SimTK::SpatialVec(Vec3(0), Vec3(0)));
     applied.clearAllForces(s);
-    if (config.track_energy) dissipated.setValue(s, 0.0);
     stepper->initialize(s);
+    dissipated = 0;
+    if (config.track_energy) power = calcPower(getState());
     task = t;
     step_count = 0;
     failed = false;
@@ -368,6 +367,8 @@ const ArmModel& ManipulationScene::getArm() const { return impl_->arm; }
 const SimTK::State& ManipulationScene::getState() const { return impl_->getState(); }
 const SimTK::MultibodySystem& ManipulationScene::getSystem() const { return impl_->system; }
 const ManipulationContact& ManipulationScene::getContact() const { return *impl_->contact; }
+const SimTK::Integrator& ManipulationScene::getIntegrator() const { return *impl_->integ; }
+const std::string& ManipulationScene::getLastError() const { return impl_->last_error; }
 Eigen::VectorXd ManipulationScene::observe() const { return impl_->observe(); }
 double ManipulationScene::calcReward(int t, const Eigen::VectorXd& o) const { return impl_->calcReward(t, o); }
 bool ManipulationScene::isRailEngaged() const { return impl_->rail_engaged; }
@@ -431,8 +432,9 @@ StepResult ManipulationScene::step(const Eigen::VectorXd& action) {
   ++m.counters.steps;
   try {
     m.integ->reinitialize(Stage::Dynamics, false);
-    m.stepper->stepTo(s.getTime() + m.config.control_period);
-  } catch (const std::exception&) {
+    m.advance(s.getTime() + m.config.control_period);
+  } catch (const std::exception& e) {
+    m.last_error = e.what();
     ++m.counters.simulation_errors;
     m.failed = true;
     r.observation = Eigen::VectorXd::Zero(kObsSize);
@@ -480,18 +482,16 @@ double ManipulationScene::calcEnergy() const {
 }
 
 double ManipulationScene::getDissipatedEnergy() const {
-  if (!impl_->config.track_energy) return 0.0;
-  SimTK::State& s = impl_->scratch;
-  s = getState();
-  impl_->system.realize(s, Stage::Velocity);
-  return impl_->dissipated.getValue(s);
+  return impl_->dissipated;
 }
 
 std::array<double, kArmDofs> ManipulationScene::calcGravityCompensation() const {
   const Impl& m = *impl_;
   SimTK::State& s = m.scratch;
   s = getState();
-  s.updU() = 0;
+  // Not s.updU() = 0: State's inline accessors (StateImpl.h) differ with NDEBUG from Debian's Simbody build.
+  for (int j = 0; j < kArmDofs; ++j) m.arm.joints[j].setOneU(s, 0, 0.0);
+  m.block.setUToFitVelocity(s, SimTK::SpatialVec(Vec3(0), Vec3(0)));
   m.system.realize(s, Stage::Velocity);
   // τ_g = −Jᵀ F_gravity: the mobility forces that balance gravity on every arm body.
   SimTK::Vector_<SimTK::SpatialVec> F(m.matter.getNumBodies(), SimTK::SpatialVec(Vec3(0), Vec3(0)));

@@ -52,9 +52,9 @@ struct SceneConfig {
   std::string task_set = "pretrain-spring-wall";
   double control_period = 0.05;   // s (20 Hz)
   int horizon = 200;              // control steps per episode
-  std::string integrator = "rk-merson";  // rk-merson | rk3 | semi-explicit-euler | cpodes
+  std::string integrator = "semi-explicit-euler";  // semi-explicit-euler | rk-merson | rk3 | cpodes
   double accuracy = 1e-3;         // error-controlled integrators
-  double physics_step = 0.005;    // s: maximum step (error-controlled) or the fixed step
+  double physics_step = 0.001;    // s: the fixed step, or the maximum step (error-controlled)
   double gravity = 9.81;          // m/s²
   bool lossless = false;          // no damping, friction, contact or stop dissipation (validation)
   bool track_energy = false;      // integrate the dissipated power (a z state) for energy balances
@@ -142,6 +142,8 @@ class ManipulationScene final : public Environment {
   const SimTK::State& getState() const;       // the current state, realized to Velocity at least
   const SimTK::MultibodySystem& getSystem() const;
   const ManipulationContact& getContact() const;
+  const SimTK::Integrator& getIntegrator() const;  // step counts for benchmarks
+  const std::string& getLastError() const;         // the last Simbody exception's message
   Eigen::VectorXd observe() const;
   double calcReward(int task, const Eigen::VectorXd& observation) const;
   SimTK::Transform getBlockTransform() const;
