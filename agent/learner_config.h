@@ -1,0 +1,190 @@
+// Configuration of the skill-embedding learner (paper sections 3-4, appendix A.2-A.5, Table 1; DESIGN.md
+// "The algorithm"). Plain structs with the defaults at the declaration; `visit` lists every key (see
+// experiments/config_io.h), `validate()` throws std::invalid_argument naming the key.
+// Keys, relative to the section the study puts LearnerConfig under (usually `learner`):
+//   variant, alpha1..3, batch_size, seed_offset,
+//   embedding.*, policy.*, critic.*, inference.*, retrace.*, replay.*, actor.*, trainer.*
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "agent/replay_buffer.h"
+#include "agent/retrace.h"
+
+namespace skillspace::agent {
+
+namespace detail {
+inline void requireHidden(const std::vector<int>& h, const char* key) {
+  for (int n : h)
+    if (n < 1 || n > 4096)
+      throw std::invalid_argument(std::string("config: ") + key + " entries must be in [1, 4096], got " +
+                                  std::to_string(n));
+}
+}  // namespace detail
+
+// embedding.*: p_φ(z|t), a linear map from one-hot(t) to the distribution parameters.
+struct EmbeddingConfig {
+  std::string family = "gaussian";  // gaussian (mean, log-std) | bernoulli (d_z logits, binary Concrete)
+  int z_size = 3;                   // d_z (DESIGN.md: 3 for both families)
+  double learning_rate = 1e-4;      // Table 1
+  double log_std_min = -5.0;        // DESIGN.md: Gaussian log-std clamped to [-5, 2]
+  double log_std_max = 2.0;
+  double temperature = 0.5;         // τ of the binary Concrete relaxation
+  double logit_bound = 10.0;        // Bernoulli logits clamped to ±bound (saturation, DESIGN.md pitfalls)
+  bool straight_through = true;     // networks see hard z (true) or the relaxed z̃ (false: a smooth
+                                    // surrogate, used by the gradient check of the Concrete path)
+  template <class V>
+  void visit(V& v) {
+    v.field("family", family, {"gaussian", "bernoulli"});
+    v.field("z_size", z_size, 1, 64);
+    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("log_std_min", log_std_min, -20.0, 20.0);
+    v.field("log_std_max", log_std_max, -20.0, 20.0);
+    v.field("temperature", temperature, 1e-3, 100.0);
+    v.field("logit_bound", logit_bound, 1e-3, 1e3);
+    v.field("straight_through", straight_through);
+  }
+  void validate() const {
+    if (!(log_std_min < log_std_max))
+      throw std::invalid_argument("config: embedding.log_std_min must be below embedding.log_std_max");
+  }
+};
+
+// policy.*: π_θ(a|s,z), MLP on [s, z] with a diagonal Gaussian head; mean = center + half_range·tanh(·).
+struct PolicyConfig {
+  std::vector<int> hidden = {100, 100};  // Table 1
+  double learning_rate = 1e-4;
+  double log_std_min = -5.0;  // the upper clamp is log(half the action range) (DESIGN.md)
+  double init_log_std = 0.0;  // bias of the raw log-std head at init (clamped)
+  template <class V>
+  void visit(V& v) {
+    v.field("hidden", hidden, 1, 4096);
+    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("log_std_min", log_std_min, -20.0, 5.0);
+    v.field("init_log_std", init_log_std, -20.0, 5.0);
+  }
+  void validate() const { detail::requireHidden(hidden, "policy.hidden"); }
+};
+
+// critic.*: Q_ω(s,a;z,t), MLP on [s, a, z, one-hot t], with a target copy ω'.
+struct CriticConfig {
+  std::vector<int> hidden = {200, 200};  // Table 1
+  double learning_rate = 1e-4;
+  int target_period = 100;  // updates between copies ω' ← ω
+  template <class V>
+  void visit(V& v) {
+    v.field("hidden", hidden, 1, 4096);
+    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("target_period", target_period, 1, 1000000);
+  }
+  void validate() const { detail::requireHidden(hidden, "critic.hidden"); }
+};
+
+// inference.*: q_ψ(z|a, s^H), MLP on [s_{i-H}, ..., s_i, a_i]; never sees t.
+struct InferenceConfig {
+  std::vector<int> hidden = {100, 100};  // Table 1
+  double learning_rate = 1e-4;
+  int history = 3;            // H
+  double log_std_min = -5.0;  // DESIGN.md: [-5, 2]
+  double log_std_max = 2.0;
+  template <class V>
+  void visit(V& v) {
+    v.field("hidden", hidden, 1, 4096);
+    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("history", history, 0, 100);
+    v.field("log_std_min", log_std_min, -20.0, 20.0);
+    v.field("log_std_max", log_std_max, -20.0, 20.0);
+  }
+  void validate() const {
+    detail::requireHidden(hidden, "inference.hidden");
+    if (!(log_std_min < log_std_max))
+      throw std::invalid_argument("config: inference.log_std_min must be below inference.log_std_max");
+  }
+};
+
+// actor.*: acting threads.
+struct ActorConfig {
+  int threads = 1;         // actor threads in threaded mode (ignored when trainer.deterministic)
+  int param_refresh = 10;  // learner updates between parameter snapshots for the actors
+  template <class V>
+  void visit(V& v) {
+    v.field("threads", threads, 1, 256);
+    v.field("param_refresh", param_refresh, 1, 1000000);
+  }
+  void validate() const {}
+};
+
+// trainer.*: the collect/update schedule.
+struct TrainerConfig {
+  bool deterministic = true;   // one thread, fixed schedule, bit-identical per seed; false: actor threads
+  double replay_ratio = 0.25;  // learner updates per environment step (held whatever the thread count)
+  int warmup_steps = 1000;     // environment steps collected before the first update
+  int metrics_period = 100;    // updates between metrics reports (K)
+  int max_lag_steps = 2000;    // threaded: actors wait when they run this many steps ahead of the ratio
+  template <class V>
+  void visit(V& v) {
+    v.field("deterministic", deterministic);
+    v.field("replay_ratio", replay_ratio, 1e-6, 1e4);
+    v.field("warmup_steps", warmup_steps, 0, 100000000);
+    v.field("metrics_period", metrics_period, 1, 100000000);
+    v.field("max_lag_steps", max_lag_steps, 1, 100000000);
+  }
+  void validate() const {}
+};
+
+struct LearnerConfig {
+  // embedding: the method. no-kl: α2 = 0 (q_ψ trained as a probe only). task-id: policy on one-hot t, no z.
+  // flat: one task, no t and no z (the from-scratch baseline).
+  std::string variant = "embedding";
+  double alpha1 = 1e-4;  // weight of H[p_φ(z|t)]           (Table 1, manipulation)
+  double alpha2 = 1e-5;  // weight of log q_ψ(z|a,s^H) in r̂ (eq. 3)
+  double alpha3 = 1e-4;  // weight of H[π_θ(·|s,z)] in r̂ and the actor objective
+  int batch_size = 32;   // B sequences per update (each retrace.sequence_length steps)
+
+  EmbeddingConfig embedding;
+  PolicyConfig policy;
+  CriticConfig critic;
+  InferenceConfig inference;
+  RetraceConfig retrace;
+  ReplayConfig replay;
+  ActorConfig actor;
+  TrainerConfig trainer;
+
+  bool hasLatent() const { return variant == "embedding" || variant == "no-kl"; }
+  double effectiveAlpha2() const { return variant == "embedding" ? alpha2 : 0.0; }
+
+  template <class V>
+  void visit(V& v) {
+    v.field("variant", variant, {"embedding", "no-kl", "task-id", "flat"});
+    v.field("alpha1", alpha1, 0.0, 1e6);
+    v.field("alpha2", alpha2, 0.0, 1e6);
+    v.field("alpha3", alpha3, 0.0, 1e6);
+    v.field("batch_size", batch_size, 1, 4096);
+    v.section("embedding", embedding);
+    v.section("policy", policy);
+    v.section("critic", critic);
+    v.section("inference", inference);
+    v.section("retrace", retrace);
+    v.section("replay", replay);
+    v.section("actor", actor);
+    v.section("trainer", trainer);
+  }
+  void validate() const {
+    if (variant != "embedding" && variant != "no-kl" && variant != "task-id" && variant != "flat")
+      throw std::invalid_argument("config: variant must be one of embedding, no-kl, task-id, flat, got " + variant);
+    if (embedding.family != "gaussian" && embedding.family != "bernoulli")
+      throw std::invalid_argument("config: embedding.family must be gaussian or bernoulli, got " + embedding.family);
+    if (batch_size < 1 || batch_size > 4096)
+      throw std::invalid_argument("config: batch_size must be in [1, 4096], got " + std::to_string(batch_size));
+    embedding.validate();
+    policy.validate();
+    critic.validate();
+    inference.validate();
+    retrace.validate();
+    replay.validate();
+  }
+};
+
+}  // namespace skillspace::agent

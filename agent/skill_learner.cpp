@@ -1,0 +1,624 @@
+// The skill-embedding learner's update (paper sections 3-4, eq. 3, 5, 6, 7, 14, 15; DESIGN.md "The algorithm").
+#include "agent/skill_learner.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstdio>
+
+#include "agent/distributions.h"
+#include "agent/retrace.h"
+
+namespace skillspace::agent {
+
+namespace {
+
+#define SKILLSPACE_CHECK(cond)                                                              \
+  do {                                                                                      \
+    if (!(cond)) {                                                                          \
+      std::fprintf(stderr, "%s:%d: invariant failed: %s\n", __FILE__, __LINE__, #cond);     \
+      std::abort();                                                                         \
+    }                                                                                       \
+  } while (0)
+
+template <typename M>
+double maskedMean(const M& row, const Eigen::VectorXf& valid, double n_valid) {
+  double s = 0;
+  for (Eigen::Index i = 0; i < valid.size(); ++i)
+    if (valid[i] > 0) s += static_cast<double>(row(i));
+  return s / n_valid;
+}
+
+}  // namespace
+
+template <typename Scalar>
+SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const LearnerConfig& config, std::uint64_t seed)
+    : spec_(spec), config_(config), rng_(seed) {
+  config_.validate();
+  S_ = spec.observation_size;
+  A_ = spec.action_size;
+  T_ = spec.task_count;
+  if (S_ < 1 || A_ < 1 || T_ < 1) throw std::invalid_argument("SkillLearner: the environment spec has an empty size");
+  if (config_.variant == "flat" && T_ != 1)
+    throw std::invalid_argument("config: variant = flat needs an environment with one task, got " +
+                                std::to_string(T_));
+  bernoulli_ = config_.embedding.family == "bernoulli";
+  if (config_.hasLatent()) {
+    dz_ = config_.embedding.z_size;
+    cond_ = dz_;
+  } else if (config_.variant == "task-id") {
+    dz_ = 0;
+    cond_ = T_;
+  } else {
+    dz_ = 0;
+    cond_ = 0;
+  }
+  center_.setZero(A_);
+  half_.setOnes(A_);
+  if (spec.action_low.size() == A_ && spec.action_high.size() == A_) {
+    for (int i = 0; i < A_; ++i) {
+      const double lo = spec.action_low[i], hi = spec.action_high[i];
+      if (std::isfinite(lo) && std::isfinite(hi) && hi > lo) {
+        center_[i] = Scalar(0.5 * (lo + hi));
+        half_[i] = Scalar(0.5 * (hi - lo));
+      }
+    }
+  }
+  // log σ ≤ log(half the action range) (DESIGN.md): one bound for all dimensions, the widest.
+  log_std_max_policy_ = std::log(half_.maxCoeff());
+  if (!(Scalar(config_.policy.log_std_min) < log_std_max_policy_))
+    throw std::invalid_argument("config: policy.log_std_min must be below log(action half range)");
+
+  const int BN = config_.batch_size * config_.retrace.sequence_length;
+  const int M = config_.retrace.action_samples;
+  const int critic_in = S_ + A_ + dz_ + (config_.variant == "flat" ? 0 : T_);
+  policy_ = Mlp<Scalar>(S_ + cond_, config_.policy.hidden, 2 * A_, BN);
+  critic_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, BN);
+  critic_target_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, (M + 1) * BN);
+  policy_.init(rng_, Scalar(0.1));
+  // raw log-std head starts at init_log_std
+  policy_.bias(policy_.layerCount() - 1).tail(A_).setConstant(Scalar(config_.policy.init_log_std));
+  critic_.init(rng_);
+  critic_target_.copyParamsFrom(critic_);
+  if (dz_ > 0) {
+    const int H = config_.inference.history;
+    embedding_ = Mlp<Scalar>(T_, {}, bernoulli_ ? dz_ : 2 * dz_, T_);
+    embedding_.init(rng_);
+    // Gaussian: log-std rows start at 0 (σ = 1), the means at a random linear map of one-hot(t).
+    if (!bernoulli_) embedding_.weights(0).bottomRows(dz_).setZero();
+    inference_ = Mlp<Scalar>(S_ * (H + 1) + A_, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
+    inference_.init(rng_);
+    embedding_adam_ = Adam<Scalar>(embedding_.paramCount(), AdamConfig{config_.embedding.learning_rate});
+    inference_adam_ = Adam<Scalar>(inference_.paramCount(), AdamConfig{config_.inference.learning_rate});
+  }
+  policy_adam_ = Adam<Scalar>(policy_.paramCount(), AdamConfig{config_.policy.learning_rate});
+  critic_adam_ = Adam<Scalar>(critic_.paramCount(), AdamConfig{config_.critic.learning_rate});
+  identity_T_ = Matrix::Identity(T_, T_);
+}
+
+template <typename Scalar>
+LearnerStateRefs<Scalar> SkillLearnerT<Scalar>::state() {
+  return {embedding_,   policy_,       critic_,      critic_target_, inference_, embedding_adam_,
+          policy_adam_, critic_adam_, inference_adam_, rng_,         updates_,   skipped_};
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::latentFromBatch(const ReplayBatch& batch, Matrix& cond) const {
+  const int BN = batch.columns();
+  if (dz_ > 0) {
+    cond = batch.z.cast<Scalar>();
+  } else if (cond_ > 0) {  // task-id: one-hot(t)
+    cond.setZero(cond_, BN);
+    for (int i = 0; i < BN; ++i) cond(batch.task[i], i) = Scalar(1);
+  } else {
+    cond.resize(0, BN);
+  }
+}
+
+// x = [s; c]
+template <typename Scalar>
+void SkillLearnerT<Scalar>::buildPolicyInput(const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& cond,
+                                             Matrix& x) const {
+  x.resize(S_ + cond_, s.cols());
+  x.topRows(S_) = s;
+  if (cond_ > 0) x.bottomRows(cond_) = cond;
+}
+
+// Rows [S + A + d_z, S + A + d_z + T) of a critic input block: one-hot(t) (nothing for flat).
+template <typename Scalar>
+void SkillLearnerT<Scalar>::taskOneHot(const ReplayBatch& batch, int rows_offset, Matrix& x) const {
+  if (config_.variant == "flat") return;
+  const int BN = batch.columns();
+  const int reps = static_cast<int>(x.cols()) / BN;
+  x.middleRows(rows_offset, T_).setZero();
+  for (int r = 0; r < reps; ++r)
+    for (int i = 0; i < BN; ++i) x(rows_offset + batch.task[i], r * BN + i) = Scalar(1);
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::headToDistribution(const Eigen::Ref<const Matrix>& raw, Matrix& mean,
+                                               Matrix& log_std) const {
+  policyHead<Scalar>(raw, center_, half_, Scalar(config_.policy.log_std_min), log_std_max_policy_, mean, log_std);
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::embeddingForward(Matrix& params) const {
+  params = embedding_.forward(identity_T_);
+  if (bernoulli_) {
+    const Scalar b = Scalar(config_.embedding.logit_bound);
+    params = params.cwiseMax(-b).cwiseMin(b);
+  } else {
+    params.bottomRows(dz_) = params.bottomRows(dz_)
+                                 .cwiseMax(Scalar(config_.embedding.log_std_min))
+                                 .cwiseMin(Scalar(config_.embedding.log_std_max));
+  }
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::drawNoise(const ReplayBatch& batch, UpdateNoise<Scalar>& noise) {
+  const int BN = batch.columns();
+  const int M = config_.retrace.action_samples;
+  noise.eps_next.resize(A_, M * BN);
+  noise.eps_a.resize(A_, BN);
+  noise.eps_z.resize(dz_, BN);
+  DiagGaussian<Scalar>::sampleNoise(rng_, noise.eps_next);
+  DiagGaussian<Scalar>::sampleNoise(rng_, noise.eps_a);
+  if (dz_ > 0) {
+    if (bernoulli_) Bernoulli<Scalar>::sampleNoise(rng_, noise.eps_z);
+    else DiagGaussian<Scalar>::sampleNoise(rng_, noise.eps_z);
+  }
+}
+
+template <typename Scalar>
+UpdateStats SkillLearnerT<Scalar>::update(const ReplayBatch& batch) {
+  drawNoise(batch, noise_);
+  UpdateStats stats = computeGradients(batch, noise_);
+  stats.skipped = !applyGradients();
+  return stats;
+}
+
+template <typename Scalar>
+UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise) {
+  UpdateStats stats;
+  computeTargetsAndCriticGradient(batch, noise, stats);
+  computeActorGradient(batch, noise, stats);
+  computeInferenceGradient(batch, stats);
+  last_stats_ = stats;
+  return stats;
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
+                                                            UpdateStats& stats) {
+  const int BN = batch.columns();
+  const int M = config_.retrace.action_samples;
+  SKILLSPACE_CHECK(batch.s.rows() == S_ && batch.u.rows() == A_ && batch.z.rows() == dz_);
+  SKILLSPACE_CHECK(noise.eps_next.cols() == M * BN);
+  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
+  const double alpha2 = config_.effectiveAlpha2(), alpha3 = config_.alpha3;
+
+  s_ = batch.s.cast<Scalar>();
+  s_next_ = batch.s_next.cast<Scalar>();
+  u_ = batch.u.cast<Scalar>();
+  latentFromBatch(batch, cond_b_);
+  r_hat_f_.resize(BN);
+  log_pz_f_.setZero(BN);
+  c_f_.resize(BN);
+  q_ret_f_.resize(BN);
+  log_pi_f_.resize(BN);
+  row_a_.resize(BN);
+  row_b_.resize(BN);
+
+  // log q_ψ(z|a_j, s_j^H) of the replayed z, with the current ψ (for r̂ and, in computeInferenceGradient, eq. 6)
+  row_a_.setZero();
+  if (dz_ > 0) {
+    hist_in_.resize(batch.s_history.rows() + A_, BN);
+    hist_in_.topRows(batch.s_history.rows()) = batch.s_history.cast<Scalar>();
+    hist_in_.bottomRows(A_) = u_;
+    inf_raw_ = inference_.forward(hist_in_);
+    if (bernoulli_) {
+      Bernoulli<Scalar>::logPmf(cond_b_, inf_raw_, row_a_);
+    } else {
+      inf_mu_ = inf_raw_.topRows(dz_);
+      inf_log_std_.resize(dz_, BN);
+      Clamp<Scalar>::forward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
+                             Scalar(config_.inference.log_std_max), inf_log_std_);
+      DiagGaussian<Scalar>::logDensity(cond_b_, inf_mu_, inf_log_std_, row_a_);
+    }
+    stats.inference_log_likelihood = maskedMean(row_a_, batch.valid, n_valid);
+  }
+
+  // π_θ(·|s_j, z) with the current θ: log π(u_j|s_j,z) for c_j, H[π(·|s_j,z)] for r̂_j
+  buildPolicyInput(s_, cond_b_, pol_in_);
+  pol_raw_ = policy_.forward(pol_in_);
+  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
+  DiagGaussian<Scalar>::logDensity(u_, pol_mean_, pol_log_std_, row_b_);
+  for (int i = 0; i < BN; ++i) log_pi_f_[i] = static_cast<float>(row_b_[i]);
+  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
+
+  // r̂_j = r_j + α2 log q_ψ(z|a_j, s_j^H) + α3 H[π_θ(·|s_j,z)]   (eq. 3; no gradient flows through r̂)
+  for (int i = 0; i < BN; ++i)
+    r_hat_f_[i] = batch.valid[i] > 0
+                      ? static_cast<float>(batch.r[i] + alpha2 * static_cast<double>(row_a_[i]) +
+                                           alpha3 * static_cast<double>(row_b_[i]))
+                      : 0.0f;
+  stats.mean_r_hat = maskedMean(r_hat_f_, batch.valid, n_valid);
+
+  // log p_φ(z|t) of the replayed z (only for the z_ratio option)
+  if (config_.retrace.z_ratio && dz_ > 0) {
+    embeddingForward(emb_out_);
+    z_mu_.resize(emb_out_.rows(), BN);
+    for (int i = 0; i < BN; ++i) z_mu_.col(i) = emb_out_.col(batch.task[i]);
+    if (bernoulli_) Bernoulli<Scalar>::logPmf(cond_b_, z_mu_, row_b_);
+    else DiagGaussian<Scalar>::logDensity(cond_b_, z_mu_.topRows(dz_), z_mu_.bottomRows(dz_), row_b_);
+    for (int i = 0; i < BN; ++i) log_pz_f_[i] = static_cast<float>(row_b_[i]);
+  }
+  // c_k = min(1, π(a_k|z,s_k,t) / b(a_k|z,s_k,t))  [× p(z|t)/b(z|t) with retrace.z_ratio]   (eq. 7)
+  calcTraces(log_pi_f_, batch.log_b_u, log_pz_f_, batch.log_b_z, config_.retrace.z_ratio, c_f_);
+  stats.mean_c = maskedMean(c_f_, batch.valid, n_valid);
+
+  // E_π Q'(s_{j+1},·; z, t) ≈ (1/M) Σ_m Q'(s_{j+1}, a'_m; z, t),  a'_m = μ + σ ε_m ~ π(·|s_{j+1}, z)   (eq. 7)
+  // and Q'(s_j, u_j; z, t), in one forward of the target critic over (M + 1) BN columns.
+  buildPolicyInput(s_next_, cond_b_, pol_next_in_);
+  {
+    const auto raw_next = policy_.forward(pol_next_in_);
+    headToDistribution(raw_next, pol_next_mean_, pol_next_log_std_);
+  }
+  const int in_rows = critic_target_.inputSize();
+  crit_tgt_in_.resize(in_rows, (M + 1) * BN);
+  for (int m = 0; m < M; ++m) {
+    auto blk = crit_tgt_in_.middleCols(m * BN, BN);
+    blk.topRows(S_) = s_next_;
+    blk.middleRows(S_, A_) =
+        pol_next_mean_ + (pol_next_log_std_.array().exp() * noise.eps_next.middleCols(m * BN, BN).array()).matrix();
+    if (dz_ > 0) blk.middleRows(S_ + A_, dz_) = cond_b_;
+  }
+  {
+    auto blk = crit_tgt_in_.middleCols(M * BN, BN);
+    blk.topRows(S_) = s_;
+    blk.middleRows(S_, A_) = u_;
+    if (dz_ > 0) blk.middleRows(S_ + A_, dz_) = cond_b_;
+  }
+  taskOneHot(batch, S_ + A_ + dz_, crit_tgt_in_);
+  {
+    const auto q_all = critic_target_.forward(crit_tgt_in_);
+    v_next_f_.resize(BN);
+    q_tgt_f_.resize(BN);
+    for (int i = 0; i < BN; ++i) {
+      double v = 0;
+      for (int m = 0; m < M; ++m) v += static_cast<double>(q_all(0, m * BN + i));
+      v_next_f_[i] = static_cast<float>(v / M);
+      q_tgt_f_[i] = static_cast<float>(q_all(0, M * BN + i));
+    }
+  }
+
+  // Q_ret_j = r̂_j + γ [E_π Q'(s_{j+1},·) + c_{j+1} (Q_ret_{j+1} − Q'(s_{j+1},a_{j+1}))]   (eq. 7, backwards)
+  calcRetraceTargets(batch, config_.retrace.gamma, r_hat_f_, q_tgt_f_, v_next_f_, c_f_, q_ret_f_);
+
+  // L(ω) = ½ mean_j (Q_ω(s_j, u_j; z, t) − Q_ret_j)²   (A.2)
+  crit_in_.resize(in_rows, BN);
+  crit_in_.topRows(S_) = s_;
+  crit_in_.middleRows(S_, A_) = u_;
+  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = cond_b_;
+  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
+  const auto q = critic_.forward(crit_in_);
+  q_grad_.resize(1, BN);
+  double loss = 0, abs_q = 0;
+  for (int i = 0; i < BN; ++i) {
+    const double w = batch.valid[i] > 0 ? 1.0 / n_valid : 0.0;
+    const double e = static_cast<double>(q(0, i)) - static_cast<double>(q_ret_f_[i]);
+    loss += 0.5 * w * e * e;
+    abs_q += w * std::abs(static_cast<double>(q(0, i)));
+    q_grad_(0, i) = Scalar(w * e);
+  }
+  stats.critic_loss = loss;
+  stats.mean_abs_q = abs_q;
+  critic_.backward(q_grad_, Backprop::kParams);
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
+                                                 UpdateStats& stats) {
+  const int BN = batch.columns();
+  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
+  const Scalar alpha1 = Scalar(config_.alpha1), alpha3 = Scalar(config_.alpha3);
+  const Scalar tau = Scalar(config_.embedding.temperature);
+  row_c_.resize(BN);
+  for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(1.0 / n_valid) : Scalar(0);  // weights w_j
+
+  // z = g_φ(t, ε_z): Gaussian μ_t + σ_t ε (eq. 14); Bernoulli hard z = 1[z̃ > ½], z̃ = σ((ℓ_t + L)/τ) (eq. 15)
+  const Matrix* cond = &cond_b_;
+  double entropy_term = 0;
+  if (dz_ > 0) {
+    emb_out_ = embedding_.forward(identity_T_);  // raw parameters per task
+    z_new_.resize(dz_, BN);
+    if (bernoulli_) {
+      const Scalar b = Scalar(config_.embedding.logit_bound);
+      emb_logits_.resize(dz_, T_);
+      Clamp<Scalar>::forward(emb_out_, -b, b, emb_logits_);
+      z_logits_.resize(dz_, BN);
+      for (int i = 0; i < BN; ++i) z_logits_.col(i) = emb_logits_.col(batch.task[i]);
+      z_soft_.resize(dz_, BN);
+      Bernoulli<Scalar>::relaxedSample(z_logits_, noise.eps_z, tau, z_soft_, z_new_);
+      if (!config_.embedding.straight_through) z_new_ = z_soft_;
+      row_a_.resize(T_);
+      Bernoulli<Scalar>::entropy(emb_logits_, row_a_);
+    } else {
+      emb_mu_ = emb_out_.topRows(dz_);
+      emb_log_std_.resize(dz_, T_);
+      Clamp<Scalar>::forward(emb_out_.bottomRows(dz_), Scalar(config_.embedding.log_std_min),
+                             Scalar(config_.embedding.log_std_max), emb_log_std_);
+      z_mu_.resize(dz_, BN);
+      z_log_std_.resize(dz_, BN);
+      for (int i = 0; i < BN; ++i) {
+        z_mu_.col(i) = emb_mu_.col(batch.task[i]);
+        z_log_std_.col(i) = emb_log_std_.col(batch.task[i]);
+      }
+      DiagGaussian<Scalar>::sample(z_mu_, z_log_std_, noise.eps_z, z_new_);
+      row_a_.resize(T_);
+      DiagGaussian<Scalar>::entropy(emb_log_std_, row_a_);
+    }
+    entropy_term = static_cast<double>(row_a_.sum()) / T_;
+    cond = &z_new_;
+  }
+
+  // a = g_θ(s, z, ε_a) = μ_θ(s,z) + σ_θ(s,z) ε_a   (eq. 14)
+  buildPolicyInput(s_, *cond, pol_in_);
+  pol_raw_ = policy_.forward(pol_in_);
+  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
+  a_new_.resize(A_, BN);
+  DiagGaussian<Scalar>::sample(pol_mean_, pol_log_std_, noise.eps_a, a_new_);
+
+  // J(θ, φ) = mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]] + α1 mean_t H[p_φ(z|t)]   (eq. 5, 14, 15)
+  const int in_rows = critic_.inputSize();
+  crit_in_.resize(in_rows, BN);
+  crit_in_.topRows(S_) = s_;
+  crit_in_.middleRows(S_, A_) = a_new_;
+  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = z_new_;
+  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
+  const auto q = critic_.forward(crit_in_);
+  row_b_.resize(BN);
+  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
+  double objective = 0;
+  for (int i = 0; i < BN; ++i)
+    objective += static_cast<double>(row_c_[i]) * (static_cast<double>(q(0, i)) + config_.alpha3 * static_cast<double>(row_b_[i]));
+  objective += config_.alpha1 * entropy_term;
+  stats.actor_objective = objective;
+
+  // Gradients of the loss −J. Through the critic (input only: ω is not trained by the actor loss):
+  q_grad_.resize(1, BN);
+  q_grad_ = -row_c_;
+  const auto dx = critic_.backward(q_grad_, Backprop::kInput);
+  da_ = dx.middleRows(S_, A_);
+  if (dz_ > 0) dz_new_ = dx.middleRows(S_ + A_, dz_);
+
+  // ∂/∂μ = ∂/∂a, ∂/∂log σ = ∂/∂a ⊙ σ ⊙ ε_a − α3 w_j (∂H/∂log σ = 1)
+  dmean_.setZero(A_, BN);
+  dlog_std_.setZero(A_, BN);
+  DiagGaussian<Scalar>::sampleBackward(pol_log_std_, noise.eps_a, da_, dmean_, dlog_std_);
+  row_b_ = -alpha3 * row_c_;
+  DiagGaussian<Scalar>::entropyBackward(row_b_, dlog_std_);
+
+  // head: mean = c + h tanh(m) → ∂/∂m = ∂/∂mean ⊙ h ⊙ (1 − tanh²(m)); log σ = clamp(l)
+  pol_raw_grad_.setZero(2 * A_, BN);
+  pol_raw_grad_.topRows(A_) = (dmean_.array() * (Scalar(1) - pol_raw_.topRows(A_).array().tanh().square())).matrix();
+  pol_raw_grad_.topRows(A_).array().colwise() *= half_.array();
+  Clamp<Scalar>::backward(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_, dlog_std_,
+                          pol_raw_grad_.bottomRows(A_));
+  const auto dpol = policy_.backward(pol_raw_grad_, dz_ > 0 ? Backprop::kParamsAndInput : Backprop::kParams);
+  if (dz_ == 0) return;
+
+  // ∂/∂z = ∂Q/∂z + ∂(policy terms)/∂z, then back to φ through the reparameterization
+  dz_new_ += dpol.bottomRows(dz_);
+  emb_grad_.setZero(emb_out_.rows(), T_);
+  row_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
+  if (bernoulli_) {
+    // straight-through: ∂L/∂ℓ = ∂L/∂z ⊙ z̃ (1 − z̃) / τ   (eq. 15)
+    dz_logits_.setZero(dz_, BN);
+    Bernoulli<Scalar>::relaxedSampleBackward(z_soft_, tau, dz_new_, dz_logits_);
+    dtask_a_.setZero(dz_, T_);
+    for (int i = 0; i < BN; ++i) dtask_a_.col(batch.task[i]) += dz_logits_.col(i);
+    Bernoulli<Scalar>::entropyBackward(emb_logits_, row_a_, dtask_a_);
+    const Scalar b = Scalar(config_.embedding.logit_bound);
+    Clamp<Scalar>::backward(emb_out_, -b, b, dtask_a_, emb_grad_);
+  } else {
+    dz_mu_.setZero(dz_, BN);
+    dz_log_std_.setZero(dz_, BN);
+    DiagGaussian<Scalar>::sampleBackward(z_log_std_, noise.eps_z, dz_new_, dz_mu_, dz_log_std_);
+    dtask_a_.setZero(dz_, T_);
+    dtask_b_.setZero(dz_, T_);
+    for (int i = 0; i < BN; ++i) {
+      dtask_a_.col(batch.task[i]) += dz_mu_.col(i);
+      dtask_b_.col(batch.task[i]) += dz_log_std_.col(i);
+    }
+    DiagGaussian<Scalar>::entropyBackward(row_a_, dtask_b_);
+    emb_grad_.topRows(dz_) = dtask_a_;
+    Clamp<Scalar>::backward(emb_out_.bottomRows(dz_), Scalar(config_.embedding.log_std_min),
+                            Scalar(config_.embedding.log_std_max), dtask_b_, emb_grad_.bottomRows(dz_));
+  }
+  embedding_.backward(emb_grad_, Backprop::kParams);
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats) {
+  (void)stats;
+  if (dz_ == 0) return;
+  const int BN = batch.columns();
+  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
+  // max_ψ mean_j log q_ψ(z|a_j, s_j^H) on replayed segments with their stored z   (eq. 6); loss = −mean log q.
+  // Uses the forward of computeTargetsAndCriticGradient (the same ψ, inputs and z).
+  row_c_.resize(BN);
+  for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(-1.0 / n_valid) : Scalar(0);
+  inf_grad_.setZero(inference_.outputSize(), BN);
+  if (bernoulli_) {
+    Bernoulli<Scalar>::logPmfBackward(cond_b_, inf_raw_, row_c_, inf_grad_);
+  } else {
+    inf_grad_mu_.setZero(dz_, BN);
+    inf_grad_ls_.setZero(dz_, BN);
+    DiagGaussian<Scalar>::logDensityBackward(cond_b_, inf_mu_, inf_log_std_, row_c_, empty_, inf_grad_mu_,
+                                             inf_grad_ls_);
+    inf_grad_.topRows(dz_) = inf_grad_mu_;
+    Clamp<Scalar>::backward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
+                            Scalar(config_.inference.log_std_max), inf_grad_ls_, inf_grad_.bottomRows(dz_));
+  }
+  inference_.backward(inf_grad_, Backprop::kParams);
+}
+
+template <typename Scalar>
+bool SkillLearnerT<Scalar>::applyGradients() {
+  const bool finite = std::isfinite(last_stats_.critic_loss) && std::isfinite(last_stats_.actor_objective) &&
+                      std::isfinite(last_stats_.inference_log_likelihood) && policy_.grads().allFinite() &&
+                      critic_.grads().allFinite() && (dz_ == 0 || embedding_.grads().allFinite()) &&
+                      (dz_ == 0 || inference_.grads().allFinite());
+  if (finite) {
+    critic_adam_.step(critic_.params(), critic_.grads());
+    policy_adam_.step(policy_.params(), policy_.grads());
+    if (dz_ > 0) {
+      embedding_adam_.step(embedding_.params(), embedding_.grads());
+      inference_adam_.step(inference_.params(), inference_.grads());
+    }
+    ++updates_;
+    // ω' ← ω every critic.target_period updates
+    if (updates_ % config_.critic.target_period == 0) critic_target_.copyParamsFrom(critic_);
+  } else {
+    ++skipped_;
+  }
+  policy_.zeroGrad();
+  critic_.zeroGrad();
+  if (dz_ > 0) {
+    embedding_.zeroGrad();
+    inference_.zeroGrad();
+  }
+  return finite;
+}
+
+// --- queries ---
+
+template <typename Scalar>
+typename SkillLearnerT<Scalar>::Matrix SkillLearnerT<Scalar>::embeddingParams() const {
+  Matrix p;
+  if (dz_ == 0) return p;
+  embeddingForward(p);
+  return p;
+}
+
+template <typename Scalar>
+typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::embeddingEntropy() const {
+  if (dz_ == 0) return Vector();
+  const Matrix p = embeddingParams();
+  RowVector h(T_);
+  if (bernoulli_) Bernoulli<Scalar>::entropy(p, h);
+  else DiagGaussian<Scalar>::entropy(p.bottomRows(dz_), h);
+  return h.transpose();
+}
+
+template <typename Scalar>
+typename SkillLearnerT<Scalar>::Matrix SkillLearnerT<Scalar>::embeddingKl() const {
+  if (dz_ == 0) return Matrix();
+  const Matrix p = embeddingParams();
+  Matrix kl(T_, T_);
+  RowVector k(1);
+  for (int i = 0; i < T_; ++i)
+    for (int j = 0; j < T_; ++j) {
+      if (bernoulli_) {
+        Bernoulli<Scalar>::kl(p.col(i), p.col(j), k);
+      } else {
+        DiagGaussian<Scalar>::kl(p.col(i).head(dz_), p.col(i).tail(dz_), p.col(j).head(dz_), p.col(j).tail(dz_), k);
+      }
+      kl(i, j) = k[0];
+    }
+  return kl;
+}
+
+template <typename Scalar>
+typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::sampleLatent(int task, Rng& rng, double* log_b) const {
+  if (log_b) *log_b = 0;
+  if (task < 0 || task >= T_) throw std::invalid_argument("SkillLearner::sampleLatent: task out of range");
+  if (dz_ == 0) {
+    Vector c = Vector::Zero(cond_);
+    if (cond_ > 0) c[task] = Scalar(1);
+    return c;
+  }
+  const Matrix p = embeddingParams();
+  Matrix z(dz_, 1), noise(dz_, 1);
+  RowVector lp(1);
+  if (bernoulli_) {
+    Bernoulli<Scalar>::sampleNoise(rng, noise);
+    Matrix soft(dz_, 1);
+    Bernoulli<Scalar>::relaxedSample(p.col(task), noise, Scalar(config_.embedding.temperature), soft, z);
+    Bernoulli<Scalar>::logPmf(z, p.col(task), lp);
+  } else {
+    DiagGaussian<Scalar>::sampleNoise(rng, noise);
+    DiagGaussian<Scalar>::sample(p.col(task).head(dz_), p.col(task).tail(dz_), noise, z);
+    DiagGaussian<Scalar>::logDensity(z, p.col(task).head(dz_), p.col(task).tail(dz_), lp);
+  }
+  if (log_b) *log_b = static_cast<double>(lp[0]);
+  return z.col(0);
+}
+
+template <typename Scalar>
+double SkillLearnerT<Scalar>::latentLogProb(int task, const Eigen::Ref<const Vector>& z) const {
+  if (dz_ == 0) return 0;
+  const Matrix p = embeddingParams();
+  RowVector lp(1);
+  if (bernoulli_) Bernoulli<Scalar>::logPmf(z, p.col(task), lp);
+  else DiagGaussian<Scalar>::logDensity(z, p.col(task).head(dz_), p.col(task).tail(dz_), lp);
+  return static_cast<double>(lp[0]);
+}
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::policyDistribution(const Eigen::Ref<const Vector>& obs, const Eigen::Ref<const Vector>& latent,
+                                               Eigen::Ref<Vector> mean, Eigen::Ref<Vector> log_std) const {
+  Matrix x(S_ + cond_, 1), m, l;
+  x.col(0).head(S_) = obs;
+  if (cond_ > 0) x.col(0).tail(cond_) = latent;
+  const Matrix raw = policy_.forward(x);
+  policyHead<Scalar>(raw, center_, half_, Scalar(config_.policy.log_std_min), log_std_max_policy_, m, l);
+  mean = m.col(0);
+  log_std = l.col(0);
+}
+
+template <typename Scalar>
+typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::inferenceMean(const Eigen::Ref<const Vector>& s_history,
+                                                                           const Eigen::Ref<const Vector>& action) const {
+  if (dz_ == 0) return Vector();
+  Matrix x(inference_.inputSize(), 1);
+  x.col(0).head(s_history.size()) = s_history;
+  x.col(0).tail(A_) = action;
+  const Matrix raw = inference_.forward(x);
+  if (!bernoulli_) return raw.col(0).head(dz_);
+  Matrix p(dz_, 1);
+  Bernoulli<Scalar>::probabilities(raw, p);
+  return p.col(0);
+}
+
+template <typename Scalar>
+double SkillLearnerT<Scalar>::flopsOf(const Mlp<Scalar>& net, int columns, bool backward, bool input_grad) const {
+  const auto& sz = net.layerSizes();
+  double f = 0;
+  for (std::size_t l = 0; l + 1 < sz.size(); ++l) {
+    const double mm = 2.0 * sz[l] * sz[l + 1] * columns;
+    if (!backward) f += mm;
+    else f += mm /* dW */ * 1.0 + ((l > 0 || input_grad) ? mm : 0.0) /* dX */;
+  }
+  return f;
+}
+
+template <typename Scalar>
+double SkillLearnerT<Scalar>::updateFlops(int BN) const {
+  const int M = config_.retrace.action_samples;
+  double f = 0;
+  // policy: at (s, z), at (s_next, z), the actor's forward + backward
+  f += 3 * flopsOf(policy_, BN, false, false) + flopsOf(policy_, BN, true, dz_ > 0);
+  // target critic over (M+1) BN; critic forward + backward (params); actor's critic forward + input backward
+  f += flopsOf(critic_target_, (M + 1) * BN, false, false);
+  f += 2 * flopsOf(critic_, BN, false, false) + flopsOf(critic_, BN, true, false);
+  for (std::size_t l = 0; l + 1 < critic_.layerSizes().size(); ++l)
+    f += 2.0 * critic_.layerSizes()[l] * critic_.layerSizes()[l + 1] * BN;  // ∂Q/∂x only
+  if (dz_ > 0) f += flopsOf(inference_, BN, false, false) + flopsOf(inference_, BN, true, false);
+  return f;
+}
+
+template class SkillLearnerT<float>;
+template class SkillLearnerT<double>;
+
+}  // namespace skillspace::agent
