@@ -57,7 +57,7 @@ struct PolicyConfig {
   std::vector<int> hidden = {100, 100};  // Table 1
   double learning_rate = 1e-4;
   double log_std_min = -5.0;  // the upper clamp is log(half the action range) (DESIGN.md)
-  double init_log_std = 0.0;  // bias of the raw log-std head at init (clamped)
+  double init_log_std = -0.5;  // bias of the raw log-std head at init (inside the clamp, below log(bound))
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);

@@ -179,6 +179,12 @@ UpdateStats SkillLearnerT<Scalar>::update(const ReplayBatch& batch) {
 template <typename Scalar>
 UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise) {
   UpdateStats stats;
+  policy_.zeroGrad();
+  critic_.zeroGrad();
+  if (dz_ > 0) {
+    embedding_.zeroGrad();
+    inference_.zeroGrad();
+  }
   computeTargetsAndCriticGradient(batch, noise, stats);
   computeActorGradient(batch, noise, stats);
   computeInferenceGradient(batch, stats);

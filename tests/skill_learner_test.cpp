@@ -1,0 +1,242 @@
+// Tests of the skill-embedding learner's update (agent/skill_learner.h): every gradient of the update against
+// central finite differences in double (critic loss; actor loss through Q into the policy and the embedding,
+// with the entropy terms; inference loss; the Concrete path), and learning a 1-D reach with a known answer.
+#include "agent/skill_learner.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "agent/trainer.h"
+
+namespace skillspace::agent {
+namespace {
+
+dynamics::EnvSpec toySpec(int S, int A, int T) {
+  dynamics::EnvSpec spec;
+  spec.name = "toy";
+  spec.observation_size = S;
+  spec.action_size = A;
+  spec.action_low = Eigen::VectorXd::Constant(A, -2.0);
+  spec.action_high = Eigen::VectorXd::Constant(A, 2.0);
+  spec.task_count = T;
+  spec.horizon = 6;
+  return spec;
+}
+
+// A replay with random episodes (some terminal, some truncated) of random lengths.
+void fillReplay(ReplayBuffer& replay, int S, int A, int Z, int T, bool bernoulli, Rng& rng) {
+  std::normal_distribution<float> n(0, 1);
+  for (int e = 0; e < 12; ++e) {
+    Episode ep;
+    const int L = 2 + e % 5;
+    ep.task = e % T;
+    ep.observations = Eigen::MatrixXf::NullaryExpr(S, L, [&] { return n(rng); });
+    ep.actions = Eigen::MatrixXf::NullaryExpr(A, L, [&] { return n(rng); });
+    ep.rewards = Eigen::VectorXf::NullaryExpr(L, [&] { return n(rng); });
+    ep.log_b_u = Eigen::VectorXf::NullaryExpr(L, [&] { return -1.0f + 0.5f * n(rng); });
+    ep.z = Eigen::MatrixXf::NullaryExpr(Z, 1, [&] { return bernoulli ? (n(rng) > 0 ? 1.0f : 0.0f) : n(rng); });
+    ep.log_b_z = Eigen::VectorXf::Constant(1, -1.0f);
+    ep.final_observation = Eigen::VectorXf::NullaryExpr(S, [&] { return n(rng); });
+    ep.end = e % 3 == 0 ? EpisodeEnd::kTerminal : EpisodeEnd::kTruncated;
+    replay.add(std::move(ep));
+  }
+}
+
+enum class Loss { kCritic, kActor, kInference };
+
+double lossOf(const UpdateStats& s, Loss which) {
+  switch (which) {
+    case Loss::kCritic: return s.critic_loss;
+    case Loss::kActor: return -s.actor_objective;
+    case Loss::kInference: return -s.inference_log_likelihood;
+  }
+  return 0;
+}
+
+// max |analytic − central difference| / max(‖analytic‖∞, ‖fd‖∞) over every parameter of net.
+double gradientError(SkillLearnerT<double>& learner, Mlp<double>& net, Loss which, const ReplayBatch& batch,
+                     const UpdateNoise<double>& noise) {
+  learner.computeGradients(batch, noise);
+  const Eigen::VectorXd analytic = net.grads();
+  Eigen::VectorXd fd(analytic.size());
+  const double h = 1e-6;
+  for (Eigen::Index i = 0; i < fd.size(); ++i) {
+    const double p = net.params()[i];
+    net.params()[i] = p + h;
+    const double lp = lossOf(learner.computeGradients(batch, noise), which);
+    net.params()[i] = p - h;
+    const double lm = lossOf(learner.computeGradients(batch, noise), which);
+    net.params()[i] = p;
+    fd[i] = (lp - lm) / (2 * h);
+  }
+  const double scale = std::max(analytic.cwiseAbs().maxCoeff(), fd.cwiseAbs().maxCoeff());
+  EXPECT_GT(scale, 1e-8) << "a zero gradient checks nothing";
+  return (analytic - fd).cwiseAbs().maxCoeff() / scale;
+}
+
+struct GradFixture {
+  LearnerConfig config;
+  dynamics::EnvSpec spec = toySpec(3, 2, 2);
+  std::unique_ptr<SkillLearnerT<double>> learner;
+  ReplayBatch batch;
+  UpdateNoise<double> noise;
+
+  explicit GradFixture(const std::string& family, const std::string& variant = "embedding") {
+    config.variant = variant;
+    config.embedding.family = family;
+    config.embedding.z_size = 2;
+    config.embedding.straight_through = false;  // the smooth Concrete surrogate, so differences exist
+    config.embedding.temperature = 0.7;
+    config.policy.hidden = {7, 6};
+    config.critic.hidden = {8, 5};
+    config.inference.hidden = {6, 5};
+    config.inference.history = 2;
+    config.batch_size = 3;
+    config.retrace.sequence_length = 4;
+    config.retrace.action_samples = 2;
+    config.alpha1 = 0.3;
+    config.alpha2 = 0.2;
+    config.alpha3 = 0.25;
+    learner = std::make_unique<SkillLearnerT<double>>(spec, config, 11);
+    Rng rng(5);
+    const int Z = learner->zSize();
+    ReplayBuffer replay(3, 2, Z);
+    fillReplay(replay, 3, 2, Z, 2, family == "bernoulli", rng);
+    replay.sample(config.batch_size, config.retrace.sequence_length, config.inference.history, rng, batch);
+    learner->drawNoise(batch, noise);
+  }
+};
+
+TEST(SkillLearnerGradients, CriticLossMatchesFiniteDifferences) {
+  GradFixture f("gaussian");
+  EXPECT_LE(gradientError(*f.learner, f.learner->criticNet(), Loss::kCritic, f.batch, f.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, ActorLossThroughQIntoPolicyMatchesFiniteDifferences) {
+  GradFixture f("gaussian");
+  EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, ActorLossIntoGaussianEmbeddingWithEntropyMatchesFiniteDifferences) {
+  GradFixture f("gaussian");
+  EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, EntropyTermsAloneMatchFiniteDifferences) {
+  // With the critic's output layer zeroed Q ≡ 0: only α3 H[π] and α1 H[p(z|t)] remain.
+  GradFixture f("gaussian");
+  auto& critic = f.learner->criticNet();
+  critic.weights(critic.layerCount() - 1).setZero();
+  critic.bias(critic.layerCount() - 1).setZero();
+  EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+  EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, InferenceLossMatchesFiniteDifferences) {
+  GradFixture g("gaussian");
+  EXPECT_LE(gradientError(*g.learner, g.learner->inferenceNet(), Loss::kInference, g.batch, g.noise), 1e-5);
+  GradFixture b("bernoulli");
+  EXPECT_LE(gradientError(*b.learner, b.learner->inferenceNet(), Loss::kInference, b.batch, b.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, ConcretePathIntoBernoulliEmbeddingMatchesFiniteDifferences) {
+  GradFixture f("bernoulli");
+  EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+  EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, TaskIdAndFlatVariantsMatchFiniteDifferences) {
+  GradFixture t("gaussian", "task-id");
+  EXPECT_EQ(t.learner->zSize(), 0);
+  EXPECT_EQ(t.learner->latentSize(), 2);
+  EXPECT_LE(gradientError(*t.learner, t.learner->policyNet(), Loss::kActor, t.batch, t.noise), 1e-5);
+  EXPECT_LE(gradientError(*t.learner, t.learner->criticNet(), Loss::kCritic, t.batch, t.noise), 1e-5);
+}
+
+TEST(SkillLearner, FlatVariantRejectsSeveralTasks) {
+  LearnerConfig c;
+  c.variant = "flat";
+  EXPECT_THROW(SkillLearner(toySpec(3, 2, 2), c, 1), std::invalid_argument);
+}
+
+TEST(SkillLearner, NonFiniteBatchSkipsTheUpdateAndCountsIt) {
+  LearnerConfig c;
+  c.policy.hidden = {8};
+  c.critic.hidden = {8};
+  c.inference.hidden = {8};
+  c.batch_size = 2;
+  c.retrace.sequence_length = 2;
+  SkillLearner learner(toySpec(3, 2, 2), c, 3);
+  Rng rng(1);
+  ReplayBuffer replay(3, 2, learner.zSize());
+  fillReplay(replay, 3, 2, learner.zSize(), 2, false, rng);
+  ReplayBatch batch;
+  replay.sample(2, 2, c.inference.history, rng, batch);
+  batch.r.setConstant(NAN);
+  const Eigen::VectorXf before = learner.policyNet().params();
+  EXPECT_TRUE(learner.update(batch).skipped);
+  EXPECT_EQ(learner.skippedUpdates(), 1);
+  EXPECT_EQ(learner.updates(), 0);
+  EXPECT_TRUE((learner.policyNet().params().array() == before.array()).all());
+}
+
+// A 1-D reach: one step per episode, reward −(a − 0.6)², so the optimal mean action is 0.6 for any entropy
+// weight (the entropy bonus does not depend on the mean).
+class Reach1D final : public dynamics::Environment {
+ public:
+  Reach1D() {
+    spec_.name = "reach1d";
+    spec_.observation_size = 1;
+    spec_.action_size = 1;
+    spec_.action_low = Eigen::VectorXd::Constant(1, -1.0);
+    spec_.action_high = Eigen::VectorXd::Constant(1, 1.0);
+    spec_.task_count = 1;
+    spec_.horizon = 1;
+  }
+  const dynamics::EnvSpec& spec() const override { return spec_; }
+  Eigen::VectorXd reset(int, Rng&) override { return Eigen::VectorXd::Zero(1); }
+  dynamics::StepResult step(const Eigen::VectorXd& a) override {
+    const double u = std::clamp(a[0], -1.0, 1.0);
+    ++counters_.steps;
+    dynamics::StepResult r;
+    r.observation = Eigen::VectorXd::Zero(1);
+    r.reward = -(u - 0.6) * (u - 0.6);
+    r.terminal = true;
+    return r;
+  }
+  std::unique_ptr<dynamics::Environment> clone() const override { return std::make_unique<Reach1D>(); }
+  const dynamics::EnvCounters& counters() const override { return counters_; }
+  int task() const override { return 0; }
+
+ private:
+  dynamics::EnvSpec spec_;
+  dynamics::EnvCounters counters_;
+};
+
+TEST(SkillLearner, FlatLearnerFindsTheOptimalMeanActionOfA1DReach) {
+  LearnerConfig c;
+  c.variant = "flat";
+  c.policy.hidden = {32, 32};
+  c.critic.hidden = {64, 64};
+  c.policy.learning_rate = c.critic.learning_rate = 1e-3;
+  c.retrace.sequence_length = 1;
+  c.batch_size = 32;
+  c.alpha3 = 1e-3;
+  c.critic.target_period = 20;
+  c.trainer.warmup_steps = 200;
+  c.trainer.replay_ratio = 1.0;
+  Trainer trainer(Reach1D().spec(), c, 7);
+  Reach1D env;
+  const auto t0 = std::chrono::steady_clock::now();
+  trainer.train(env, 6000);
+  Eigen::VectorXf mean(1), log_std(1);
+  trainer.learner().policyDistribution(Eigen::VectorXf::Zero(1), Eigen::VectorXf(), mean, log_std);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("reach: mean action %.3f (optimum 0.6), log std %.2f, %.1f s\n", mean[0], log_std[0], seconds);
+  EXPECT_NEAR(mean[0], 0.6, 0.1);
+}
+
+}  // namespace
+}  // namespace skillspace::agent
