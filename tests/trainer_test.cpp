@@ -1,0 +1,110 @@
+// Tests of the trainer (agent/trainer.h): the deterministic mode reproduces itself bit for bit, the threaded
+// mode runs (and holds the replay ratio; TSan: `bash scripts/sanitize.sh thread`), and the embedding variant
+// separates the two tasks of the point-mass two-goal toy.
+#include "agent/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "dynamics/point_mass.h"
+
+namespace skillspace::agent {
+namespace {
+
+LearnerConfig smallConfig() {
+  LearnerConfig c;
+  c.policy.hidden = {32, 32};
+  c.critic.hidden = {64, 64};
+  c.inference.hidden = {32, 32};
+  c.policy.learning_rate = c.critic.learning_rate = c.inference.learning_rate = 1e-3;
+  c.embedding.learning_rate = 1e-3;
+  c.batch_size = 16;
+  c.retrace.sequence_length = 4;
+  c.trainer.warmup_steps = 200;
+  c.trainer.replay_ratio = 0.25;
+  c.trainer.metrics_period = 20;
+  return c;
+}
+
+dynamics::PointMassConfig twoGoal() {
+  dynamics::PointMassConfig p;
+  p.task_set = "two-goal";
+  p.horizon = 30;
+  return p;
+}
+
+TEST(Trainer, DeterministicModeReproducesItselfBitForBit) {
+  dynamics::PointMass env(twoGoal());
+  const LearnerConfig c = smallConfig();
+  std::vector<std::vector<TrainMetrics>> runs(2);
+  std::vector<Eigen::VectorXf> policy(2), critic(2), embedding(2), inference(2);
+  for (int r = 0; r < 2; ++r) {
+    Trainer t(env.spec(), c, 42);
+    t.train(env, 1500, [&](const TrainMetrics& m) { runs[r].push_back(m); });
+    policy[r] = t.learner().policyNet().params();
+    critic[r] = t.learner().criticNet().params();
+    embedding[r] = t.learner().embeddingNet().params();
+    inference[r] = t.learner().inferenceNet().params();
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  ASSERT_GT(runs[0].size(), 2u);
+  for (std::size_t i = 0; i < runs[0].size(); ++i) {
+    const TrainMetrics &a = runs[0][i], &b = runs[1][i];
+    EXPECT_EQ(a.updates, b.updates);
+    EXPECT_EQ(a.env_steps, b.env_steps);
+    EXPECT_EQ(a.critic_loss, b.critic_loss);
+    EXPECT_EQ(a.mean_c, b.mean_c);
+    EXPECT_EQ(a.inference_log_likelihood, b.inference_log_likelihood);
+    EXPECT_TRUE((a.kl.array() == b.kl.array()).all());
+    for (std::size_t t = 0; t < a.task_return.size(); ++t)
+      EXPECT_TRUE(a.task_return[t] == b.task_return[t] || (std::isnan(a.task_return[t]) && std::isnan(b.task_return[t])));
+  }
+  EXPECT_TRUE((policy[0].array() == policy[1].array()).all());
+  EXPECT_TRUE((critic[0].array() == critic[1].array()).all());
+  EXPECT_TRUE((embedding[0].array() == embedding[1].array()).all());
+  EXPECT_TRUE((inference[0].array() == inference[1].array()).all());
+  // the schedule: updates = ratio × (steps − warm-up)
+  EXPECT_EQ(runs[0].back().updates, static_cast<std::int64_t>(0.25 * (runs[0].back().env_steps - 200)));
+}
+
+TEST(Trainer, ThreadedModeRunsAndHoldsTheReplayRatio) {
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  c.trainer.deterministic = false;
+  c.actor.threads = 2;
+  c.actor.param_refresh = 5;
+  Trainer t(env.spec(), c, 3);
+  std::int64_t last_steps = 0;
+  int reports = 0;
+  t.train(env, 1200, [&](const TrainMetrics&) { ++reports; }, [&](std::int64_t s, std::int64_t) { last_steps = s; });
+  EXPECT_GE(t.envSteps(), 1200);
+  EXPECT_EQ(last_steps, t.envSteps());
+  EXPECT_EQ(t.learner().updates() + t.learner().skippedUpdates(),
+            static_cast<std::int64_t>(0.25 * (t.envSteps() - 200)));
+  EXPECT_GT(reports, 0);
+}
+
+TEST(Trainer, EmbeddingVariantSeparatesTheTwoGoalTasks) {
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  c.alpha1 = 1e-3;
+  c.alpha2 = 1e-2;
+  c.alpha3 = 1e-3;
+  c.trainer.replay_ratio = 0.5;
+  c.trainer.metrics_period = 200;
+  Trainer t(env.spec(), c, 1);
+  const auto t0 = std::chrono::steady_clock::now();
+  TrainMetrics last;
+  t.train(env, 12000, [&](const TrainMetrics& m) { last = m; });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Eigen::MatrixXf p = t.learner().embeddingParams();
+  const double dist = (p.col(0).head(3) - p.col(1).head(3)).norm();
+  std::printf("two-goal: KL(t0||t1) %.2f KL(t1||t0) %.2f |mu0-mu1| %.2f returns %.2f %.2f, %.1f s\n", last.kl(0, 1),
+              last.kl(1, 0), dist, last.task_return[0], last.task_return[1], seconds);
+  EXPECT_GT(std::min(last.kl(0, 1), last.kl(1, 0)), 1.0);
+}
+
+}  // namespace
+}  // namespace skillspace::agent
