@@ -6,6 +6,7 @@
 #include <functional>
 #include <map>
 
+#include "agent/learner_bench.h"
 #include "dynamics/point_mass.h"
 #include "experiments/config_io.h"
 #include "reports/csv.h"
@@ -69,6 +70,7 @@ void benchPointMass(const BenchOptions& o, std::ostream& out) {
 const std::map<std::string, std::function<void(const BenchOptions&, std::ostream&)>>& benches() {
   static const std::map<std::string, std::function<void(const BenchOptions&, std::ostream&)>> b = {
       {"pointmass", benchPointMass},
+      {"learner", [](const BenchOptions& o, std::ostream& out) { agent::benchLearner(o.csv, out); }},
   };
   return b;
 }
