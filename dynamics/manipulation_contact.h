@@ -25,7 +25,7 @@ struct ContactConfig {
   double damping = 10.0;             // N s/m per contact point
   double mu_static = 1.0;
   double mu_dynamic = 0.8;
-  double transition_velocity = 0.02;  // m/s
+  double transition_velocity = 0.005; // m/s (README, "Contact": creep vs this)
   double block_stiffness_scale = 1.0; // block-vs-static pairs use stiffness × this
   // Cap on the friction's slope μ_s f_n / v_tr (N s/m): under heavy load the transition velocity grows to
   // μ_s f_n / cap, so the fixed-step integrator stays stable on the light fingers (0 disables the cap).

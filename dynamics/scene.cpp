@@ -108,7 +108,8 @@ struct ManipulationScene::Impl {
     SimTK::Body::Rigid block_body(
         SimTK::MassProperties(config.block_mass, Vec3(0), SimTK::UnitInertia::brick(h, h, h)));
     block = SimTK::MobilizedBody::Free(matter.Ground(), Transform(), block_body, Transform());
-    SimTK::Force::Gravity(forces, matter, -SimTK::ZAxis, config.gravity);
+    const double tilt = config.gravity_tilt_deg * M_PI / 180.0;
+    SimTK::Force::Gravity(forces, matter, SimTK::UnitVec3(0, std::sin(tilt), -std::cos(tilt)), config.gravity);
     joint_forces = new ArmJointForces(arm, config.arm, config.lossless);
     SimTK::Force::Custom(forces, joint_forces);
     contact = new ManipulationContact(matter, config.contact, arm.spheres, block.getMobilizedBodyIndex(), Vec3(h),
@@ -495,7 +496,8 @@ std::array<double, kArmDofs> ManipulationScene::calcGravityCompensation() const 
   m.system.realize(s, Stage::Velocity);
   // τ_g = −Jᵀ F_gravity: the mobility forces that balance gravity on every arm body.
   SimTK::Vector_<SimTK::SpatialVec> F(m.matter.getNumBodies(), SimTK::SpatialVec(Vec3(0), Vec3(0)));
-  const Vec3 g(0, 0, -m.config.gravity);
+  const double tilt = m.config.gravity_tilt_deg * M_PI / 180.0;
+  const Vec3 g = m.config.gravity * Vec3(0, std::sin(tilt), -std::cos(tilt));
   for (int j = 0; j < kArmDofs; ++j) {
     const auto& mob = m.arm.joints[j];
     const auto& mp = mob.getBodyMassProperties(s);

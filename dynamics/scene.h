@@ -56,6 +56,7 @@ struct SceneConfig {
   double accuracy = 1e-3;         // error-controlled integrators
   double physics_step = 0.001;    // s: the fixed step, or the maximum step (error-controlled)
   double gravity = 9.81;          // m/s²
+  double gravity_tilt_deg = 0.0;  // tilts gravity about x: a floor tilted by this angle (creep validation)
   bool lossless = false;          // no damping, friction, contact or stop dissipation (validation)
   bool track_energy = false;      // integrate the dissipated power (a z state) for energy balances
   double block_half = 0.025;      // m, half the cube's side
@@ -85,6 +86,7 @@ struct SceneConfig {
     v.field("accuracy", accuracy, 1e-14, 1e-1);
     v.field("physics_step", physics_step, 1e-6, 1.0);
     v.field("gravity", gravity, 0.0, 100.0);
+    v.field("gravity_tilt_deg", gravity_tilt_deg, -90.0, 90.0);
     v.field("lossless", lossless);
     v.field("track_energy", track_energy);
     v.field("block_half", block_half, 0.005, 0.1);

@@ -1,0 +1,233 @@
+// Validation of the manipulation scenes (issue 6): energy, spring, string, rail, creep, grasp, observation
+// layout, robustness. E_ref = total mass × g × reach + the largest kinetic energy of the run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dynamics/bench_dynamics.h"
+#include "dynamics/scene.h"
+
+namespace skillspace::dynamics {
+namespace {
+
+// An arm pose that keeps the hand well away from the block at (0.5, ±0.12) and the floor.
+std::array<double, kArmDofs> getFarPose() { return {2.5, 0.3, 0.6, 0.0, 0.5, 0.0, 0.3, 0.3, 0.3}; }
+
+double calcKinetic(const ManipulationScene& env) {
+  const SimTK::State& s = env.getState();
+  env.getSystem().realize(s, SimTK::Stage::Velocity);
+  return env.getSystem().calcKineticEnergy(s);
+}
+
+double calcEnergyRef(const ManipulationScene& env, double max_ke) {
+  const auto& c = env.getConfig();
+  return (env.getArm().total_mass + c.block_mass) * c.gravity * env.getArm().reach + max_ke;
+}
+
+TEST(SceneObservation, IndicesMatchTheDocumentedLayout) {
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  ManipulationScene env(c);
+  const auto q = getFarPose();
+  const SimTK::Transform X_GK(SimTK::Vec3(0.4, 0.1, 0.025));
+  const Eigen::VectorXd o = env.resetTo(0, q, X_GK);
+  ASSERT_EQ(o.size(), kObsSize);
+  for (int j = 0; j < kArmJoints; ++j) EXPECT_DOUBLE_EQ(o[kObsArmQ + j], q[j]);
+  for (int j = 0; j < kFingerJoints; ++j) EXPECT_DOUBLE_EQ(o[kObsFingerQ + j], q[kArmJoints + j]);
+  for (int j = 0; j < 6; ++j) EXPECT_NEAR(o[kObsArmU + j], 0.0, 1e-9);
+  const SimTK::Vec3 p_GE = env.getEndEffectorPosition();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(o[kObsEndEffector + i], p_GE[i], 1e-12);
+    EXPECT_NEAR(o[kObsBlockPosition + i], X_GK.p()[i], 1e-9);
+    EXPECT_NEAR(o[kObsBlockVelocity + i], 0.0, 1e-9);
+    EXPECT_NEAR(o[kObsGoal + i], env.getTask(0).goal[i], 1e-12);
+  }
+  EXPECT_NEAR(o[kObsBlockQuaternion], 1.0, 1e-12);  // w first
+  EXPECT_EQ(env.spec().action_size, kArmDofs);
+  EXPECT_EQ(kObsGoal + 3, kObsSize);
+}
+
+TEST(SceneTaskSets, PreTrainingPairsAndTransferScenesHaveTheRightTaskCounts) {
+  EXPECT_EQ(getTaskSetScenes("pretrain-spring-wall"), (std::vector<std::string>{"spring-to-goal", "wall-to-goal"}));
+  EXPECT_EQ(getTaskSetScenes("pretrain-l-wall"), (std::vector<std::string>{"push-to-goal", "lift"}));
+  EXPECT_EQ(getTaskSetScenes("pretrain-rail-push"), (std::vector<std::string>{"rail-lift", "table-push"}));
+  EXPECT_EQ(getSceneNames().size(), 9u);
+  EXPECT_THROW(getTaskSetScenes("nope"), std::invalid_argument);
+}
+
+TEST(SceneEnergy, LosslessVariantConservesEnergy) {
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  c.lossless = true;
+  c.integrator = "rk-merson";
+  c.accuracy = 1e-9;
+  c.physics_step = 0.01;
+  c.control_period = 0.1;
+  ManipulationScene env(c);
+  // The arm swings from a raised pose without reaching its stops or the floor in 2 s? It may touch the
+  // floor: lossless contact is elastic, so energy is conserved either way.
+  env.resetTo(0, {0.0, 0.4, 0.4, 0.3, 0.4, 0.0, 0.3, 0.3, 0.3}, SimTK::Transform(SimTK::Vec3(0.5, 0.3, 0.025)));
+  const double e0 = env.calcEnergy();
+  double max_ke = 0, max_err = 0;
+  for (int k = 0; k < 20; ++k) {
+    env.step(Eigen::VectorXd::Zero(kArmDofs));
+    max_ke = std::max(max_ke, calcKinetic(env));
+    max_err = std::max(max_err, std::abs(env.calcEnergy() - e0));
+  }
+  const double e_ref = calcEnergyRef(env, max_ke);
+  RecordProperty("relative_energy_error", std::to_string(max_err / e_ref));
+  EXPECT_LE(max_err, 1e-5 * e_ref) << "max |ΔE| " << max_err << " E_ref " << e_ref;
+  EXPECT_EQ(env.counters().simulation_errors, 0);
+}
+
+TEST(SceneEnergy, DissipationIsAccountedFor) {
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  c.integrator = "rk-merson";
+  c.accuracy = 1e-6;
+  c.physics_step = 0.005;
+  c.track_energy = true;
+  ManipulationScene env(c);
+  // Zero torques: the arm falls onto the floor near the block (damping, stops, contact, friction).
+  env.resetTo(0, getHomePose(), SimTK::Transform(SimTK::Vec3(0.45, 0.0, 0.03)));
+  const double e0 = env.calcEnergy();
+  double max_ke = 0, max_err = 0;
+  for (int k = 0; k < 40; ++k) {
+    env.step(Eigen::VectorXd::Zero(kArmDofs));
+    max_ke = std::max(max_ke, calcKinetic(env));
+    max_err = std::max(max_err, std::abs(env.calcEnergy() + env.getDissipatedEnergy() - e0));
+  }
+  const double e_ref = calcEnergyRef(env, max_ke);
+  EXPECT_GT(env.getDissipatedEnergy(), 0.01 * e_ref);  // something was dissipated
+  EXPECT_LE(max_err, 1e-3 * e_ref) << "max |E + E_diss − E0| " << max_err << " E_ref " << e_ref;
+}
+
+// The block alone on a frictionless floor (lossless), displaced d from the spring's anchor:
+// y(t) = d cos(ω t), v(t) = −d ω sin(ω t), ω² = k/m (Hooke).
+TEST(SceneSpring, ObeysHookesLaw) {
+  SceneConfig c;
+  c.task_set = "spring-to-goal";
+  c.lossless = true;
+  c.integrator = "rk-merson";
+  c.accuracy = 1e-8;
+  ManipulationScene env(c);
+  const SimTK::Vec3 anchor = env.getTask(0).anchor;
+  const double d = 0.1;
+  env.resetTo(0, getFarPose(), SimTK::Transform(anchor + SimTK::Vec3(0, d, 0)));
+  const double w = std::sqrt(c.spring_stiffness / c.block_mass);
+  for (int k = 1; k <= 4; ++k) {
+    const Eigen::VectorXd o = env.step(Eigen::VectorXd::Zero(kArmDofs)).observation;
+    const double t = k * c.control_period;
+    EXPECT_NEAR(o[kObsBlockPosition + 1] - anchor[1], d * std::cos(w * t), 2e-4) << "t " << t;
+    EXPECT_NEAR(o[kObsBlockVelocity + 1], -d * w * std::sin(w * t), 2e-3) << "t " << t;
+  }
+}
+
+TEST(SceneString, PullsOnlyBeyondItsLengthAndNeverPushes) {
+  SceneConfig c;
+  c.task_set = "spring-wall";
+  c.lossless = true;
+  c.integrator = "rk-merson";
+  c.accuracy = 1e-8;
+  ManipulationScene env(c);
+  const SimTK::Vec3 anchor = env.getTask(0).anchor;
+  // Slack: inside the string's length the block stays at rest.
+  env.resetTo(0, getFarPose(), SimTK::Transform(anchor + SimTK::Vec3(-0.1, 0, 0)));
+  Eigen::VectorXd o = env.step(Eigen::VectorXd::Zero(kArmDofs)).observation;
+  EXPECT_NEAR(o[kObsBlockVelocity + 0], 0.0, 1e-6);
+  EXPECT_NEAR(o[kObsBlockVelocity + 1], 0.0, 1e-6);
+  // Taut: pulled back towards the anchor, a = −k (ℓ − L)/m at the start.
+  const double l = c.string_length + 0.05;
+  env.resetTo(0, getFarPose(), SimTK::Transform(anchor + SimTK::Vec3(-l, 0, 0)));
+  o = env.step(Eigen::VectorXd::Zero(kArmDofs)).observation;
+  const double a = c.string_stiffness * (l - c.string_length) / c.block_mass;
+  EXPECT_GT(o[kObsBlockVelocity + 0], 0.0);  // towards the anchor (+x)
+  EXPECT_NEAR(o[kObsBlockVelocity + 0], a * c.control_period, 0.1 * a * c.control_period);
+}
+
+TEST(SceneRail, HoldsXAndYAndReleasesAtTableHeight) {
+  SceneConfig c;
+  c.task_set = "rail-lift";
+  ManipulationScene env(c);
+  Rng rng(3);
+  env.reset(0, rng);
+  ASSERT_TRUE(env.isRailEngaged());
+  // The falling arm knocks about; the block stays on the rail.
+  for (int k = 0; k < 30; ++k) {
+    const Eigen::VectorXd o = env.step(Eigen::VectorXd::Zero(kArmDofs)).observation;
+    EXPECT_NEAR(o[kObsBlockPosition + 0], c.rail_x, 1e-4);
+    EXPECT_NEAR(o[kObsBlockPosition + 1], c.centre_y, 1e-4);
+  }
+  // At table height the rail lets go.
+  env.resetTo(0, getFarPose(),
+              SimTK::Transform(SimTK::Vec3(c.rail_x, c.centre_y, c.table_height + c.block_half + 0.02)));
+  ASSERT_TRUE(env.isRailEngaged());
+  env.step(Eigen::VectorXd::Zero(kArmDofs));
+  EXPECT_FALSE(env.isRailEngaged());
+  // Released, it falls and the rail no longer holds it: it lands on the floor below.
+  for (int k = 0; k < 10; ++k) env.step(Eigen::VectorXd::Zero(kArmDofs));
+  EXPECT_LT(env.getBlockTransform().p()[2], c.block_half + 0.005);
+  EXPECT_EQ(env.counters().simulation_errors, 0);
+}
+
+// Regularized friction creeps: v_creep ≈ v_tr tanθ / (2 μ_s) on a 10° slope.
+TEST(SceneFriction, BlockOnTiltedTableCreepsLessThan5mmIn2s) {
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  c.gravity_tilt_deg = 10.0;
+  c.contact.mu_static = 1.0;
+  ManipulationScene env(c);
+  env.resetTo(0, getFarPose(), SimTK::Transform(SimTK::Vec3(0.5, 0.0, 0.025)));
+  for (int k = 0; k < 10; ++k) env.step(Eigen::VectorXd::Zero(kArmDofs));  // settle 0.5 s
+  const SimTK::Vec3 p0 = env.getBlockTransform().p();
+  for (int k = 0; k < 40; ++k) env.step(Eigen::VectorXd::Zero(kArmDofs));
+  const double creep = (env.getBlockTransform().p() - p0).norm();
+  RecordProperty("creep_m", std::to_string(creep));
+  EXPECT_LT(creep, 5e-3) << "transition velocity " << c.contact.transition_velocity;
+}
+
+TEST(SceneRobustness, ClipsBadActionsAndTruncatesNumericalFailures) {
+  SceneConfig c;
+  c.task_set = "lift";
+  ManipulationScene env(c);
+  Rng rng(5);
+  env.reset(0, rng);
+  Eigen::VectorXd a = Eigen::VectorXd::Constant(kArmDofs, 1e9);
+  a[0] = std::nan("");
+  const StepResult r = env.step(a);
+  EXPECT_EQ(env.counters().clipped_steps, 1);
+  EXPECT_TRUE(r.observation.allFinite());
+  // A step far too large for the contact stiffness blows up: truncated and counted, the run goes on.
+  SceneConfig bad = c;
+  bad.physics_step = bad.control_period;
+  bad.contact.stiffness = 1e7;
+  ManipulationScene unstable(bad);
+  unstable.reset(0, rng);
+  bool truncated = false;
+  for (int k = 0; k < 100 && !truncated; ++k) {
+    Eigen::VectorXd t = Eigen::VectorXd::Map(unstable.spec().action_high.data(), kArmDofs);
+    const StepResult s = unstable.step(k % 2 ? t : (-t).eval());
+    if (s.truncated) {
+      truncated = true;
+      EXPECT_TRUE(s.truncation_reason == "simulation-error" || s.truncation_reason == "non-finite-state")
+          << s.truncation_reason;
+    }
+  }
+  EXPECT_TRUE(truncated);
+  EXPECT_EQ(unstable.counters().simulation_errors + unstable.counters().non_finite_states, 1);
+  EXPECT_NO_THROW(unstable.reset(0, rng));
+}
+
+TEST(SceneConfigCheck, ValidateNamesTheKey) {
+  SceneConfig c;
+  c.arm.torque_limits = {1.0};
+  try {
+    c.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("env.arm.torque_limits"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace skillspace::dynamics
