@@ -35,7 +35,8 @@ auto callValidate(const S& s, const std::string& prefix, int) -> decltype(s.vali
   try {
     s.validate();
   } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
+    std::string msg = e.what();
+    if (msg.rfind("config: ", 0) == 0) msg = msg.substr(8);  // agent/ messages carry this prefix
     if (prefix.empty() || msg.rfind(prefix, 0) == 0) throw ConfigError(msg);
     throw ConfigError(prefix + "." + msg);
   }

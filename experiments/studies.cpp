@@ -1,7 +1,9 @@
 // The registry of studies shown by `skillspace list`.
 #include <map>
 
+#include "experiments/didactic.h"
 #include "experiments/pointmass_random.h"
+#include "experiments/suite.h"
 #include "experiments/study.h"
 
 namespace skillspace::experiments {
@@ -15,7 +17,10 @@ const std::vector<StudyInfo>& studyRegistry() {
       auto s = make();
       r.push_back({s->name(), s->description(), make});
     };
+    add(makeSuiteStudy);
     add(makePointMassRandomStudy);
+    for (const char* name : {"multigoal", "duplicate-tasks", "two-goal"})
+      add([name] { return makeDidacticStudy(name); });
     return r;
   }();
   return registry;

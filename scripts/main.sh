@@ -4,4 +4,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
-exec build/skillspace run pointmass-random --out "${SKILLSPACE_OUT:-out/pointmass-random}" --force "$@"
+exec build/skillspace run didactic --out "${SKILLSPACE_OUT:-out/didactic}" --force "$@"

@@ -137,3 +137,30 @@ TEST(Cli, ReportRegeneratesTheSameSummary) {
   EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before);
   fs::remove_all(d);
 }
+
+TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
+  const char* tiny =
+      " --seeds 0 --quiet --set env_steps=300 --set eval_period=300 --set eval_episodes=1 --set eval_rollouts=2"
+      " --set learner.trainer.warmup_steps=100 --set learner.trainer.metrics_period=20";
+  const std::vector<std::pair<std::string, std::vector<std::string>>> files = {
+      {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
+      {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
+      {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"}},
+      {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
+      {"trajectories.csv", {"study", "variant", "seed", "task", "rollout", "z0", "z1", "z2", "t", "x", "y"}}};
+  for (const std::string study : {"multigoal", "duplicate-tasks", "two-goal"}) {
+    const fs::path d = tempDir("study_" + study);
+    const Result r = runSkillspace("run " + study + " --out " + d.string() + tiny);
+    ASSERT_EQ(r.code, 0) << study << "\n" << r.output;
+    for (const auto& [file, header] : files) {
+      const auto t = skillspace::reports::readCsv(d / file);
+      EXPECT_EQ(t.header, header) << study << " " << file;
+      if (file != "kl.csv" || study != "multigoal") EXPECT_FALSE(t.rows.empty()) << study << " " << file;
+    }
+    const std::string before = skillspace::reports::readFile(d / "summary.md");
+    fs::remove(d / "summary.md");
+    ASSERT_EQ(runSkillspace("report " + d.string()).code, 0);
+    EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before) << study;
+    fs::remove_all(d);
+  }
+}

@@ -1,0 +1,381 @@
+#include "experiments/didactic.h"
+
+#include <cmath>
+#include <map>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+#include "agent/trainer.h"
+#include "analysis/aggregate.h"
+#include "analysis/embedding_kl.h"
+#include "analysis/goal_coverage.h"
+#include "analysis/inference_error.h"
+#include "reports/atomic_file.h"
+#include "reports/csv.h"
+#include "reports/figures.h"
+#include "reports/progress.h"
+
+namespace skillspace::experiments {
+
+void DidacticConfig::validate() const {
+  if (seeds.empty()) throw std::invalid_argument("seeds must hold at least one seed, got []");
+  if (variants.empty()) throw std::invalid_argument("variants must name at least one variant, got []");
+  for (const auto& v : variants) learnerFor(v).validate();
+}
+
+agent::LearnerConfig DidacticConfig::learnerFor(const std::string& variant) const {
+  agent::LearnerConfig c = learner;
+  if (variant == "bernoulli" || variant == "gaussian") c.embedding.family = variant;
+  else if (variant == "regularized") c.variant = "embedding";
+  else if (variant == "unregularized") c.variant = "no-kl";
+  return c;
+}
+
+namespace {
+
+struct StudyText {
+  const char* name;
+  const char* description;
+};
+const StudyText kStudies[] = {
+    {"multigoal", "section 6.1, Fig. 2 left/middle: one task, four goals; Bernoulli vs Gaussian embedding"},
+    {"duplicate-tasks", "section 6.1, Fig. 2 right: four tasks, tasks 1 and 3 identical; KL between embeddings"},
+    {"two-goal", "appendix A.6, Fig. 5: two goals, 3-D Gaussian z, with vs without the inference regularizer"},
+};
+
+// The history segment [s_{i−H}; …; s_i] of an episode, padded at the start by repeating s_0 (as the replay).
+Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
+  const int S = static_cast<int>(obs.rows());
+  Eigen::VectorXf h(S * (H + 1));
+  for (int k = 0; k <= H; ++k) h.segment(k * S, S) = obs.col(std::max(0, i - H + k));
+  return h;
+}
+
+class Didactic final : public ConfiguredStudy<DidacticConfig> {
+ public:
+  explicit Didactic(const StudyText& text) : text_(text) { config_.study = text.name; applyStudyDefaults(); }
+  std::string name() const override { return text_.name; }
+  std::string description() const override { return text_.description; }
+
+  void configure(const toml::table& table) override {
+    DidacticConfig c;
+    c.study = text_.name;
+    std::swap(config_, c);
+    applyStudyDefaults();
+    c = config_;
+    readConfig(table, c);
+    if (c.study != text_.name) throw ConfigError("study must be \"" + std::string(text_.name) + "\", got \"" + c.study + "\"");
+    config_ = c;
+  }
+
+  void run(RunContext& ctx) override {
+    const auto& c = config_;
+    dynamics::PointMass probe(c.env);
+    const int T = probe.spec().task_count;
+    const int dz = c.learner.embedding.z_size;
+    std::vector<std::string> traj_header = {"study", "variant", "seed", "task", "rollout"};
+    for (int k = 0; k < dz; ++k) traj_header.push_back("z" + std::to_string(k));
+    for (const char* h : {"t", "x", "y"}) traj_header.push_back(h);
+    reports::CsvWriter returns(ctx.dir / "returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"});
+    reports::CsvWriter kl(ctx.dir / "kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"});
+    reports::CsvWriter inference(ctx.dir / "inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"});
+    reports::CsvWriter trajectories(ctx.dir / "trajectories.csv", traj_header);
+    reports::CsvWriter coverage(ctx.dir / "coverage.csv", {"study", "variant", "seed", "goal", "fraction"});
+    reports::CsvWriter training(ctx.dir / "training.csv",
+                                {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q",
+                                 "mean_c", "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"});
+
+    const auto layout = dynamics::makeTaskLayout(c.env);
+    std::vector<analysis::GoalRegion> goals;
+    for (const auto& g : layout.goals) goals.push_back({g.x, g.y, c.env.goal_radius});
+
+    const std::int64_t per_run = c.env_steps;
+    reports::Progress progress(name(), per_run * std::int64_t(c.variants.size() * ctx.seeds.size()), ctx.quiet, *ctx.log);
+    std::int64_t base = 0;
+    for (const auto& variant : c.variants) {
+      const agent::LearnerConfig lc = c.learnerFor(variant);
+      for (int seed : ctx.seeds) {
+        dynamics::PointMass env(c.env), eval_env(c.env);
+        agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
+        Rng eval_rng(static_cast<std::uint64_t>(seed) * 7919u + 17u);
+        const std::string study = name();
+        auto evaluate = [&](std::int64_t steps) {
+          for (int task = 0; task < T; ++task) {
+            std::vector<double> r;
+            for (int e = 0; e < c.eval_episodes; ++e) r.push_back(trainer.runEpisode(eval_env, task, eval_rng).episode_return);
+            const auto a = analysis::aggregate(r);
+            returns.row({study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
+          }
+        };
+        auto on_metrics = [&](const agent::TrainMetrics& m) {
+          const double h = m.embedding_entropy.size() ? m.embedding_entropy.mean() : NAN;
+          training.row({study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
+                        m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
+                        (long long)m.skipped_updates, h});
+          if (!trainer.learner().config().hasLatent()) return;
+          analysis::EmbeddingParams p = embeddingParams(trainer.learner());
+          const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
+          for (int i = 0; i < K.rows(); ++i)
+            for (int j = 0; j < K.cols(); ++j)
+              if (i != j) kl.row({study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
+        };
+        auto on_progress = [&](std::int64_t steps, std::int64_t) { progress.set(base + steps); };
+        evaluate(0);
+        for (std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);; target = std::min(target + c.eval_period, per_run)) {
+          trainer.train(env, target, on_metrics, on_progress);
+          evaluate(trainer.envSteps());
+          if (target >= per_run) break;
+        }
+        finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, trajectories, inference, coverage);
+        base += per_run;
+        progress.set(base);
+      }
+    }
+    for (auto* w : {&returns, &kl, &inference, &trajectories, &coverage, &training}) w->close();
+    for (const char* f : {"returns.csv", "kl.csv", "inference_error.csv", "trajectories.csv", "coverage.csv", "training.csv"})
+      ctx.outputs.push_back(f);
+    for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
+  }
+
+  std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) override;
+
+ private:
+  void applyStudyDefaults() {
+    // The study's own defaults live in experiments/configs/<study>.toml; these are the structural ones.
+    if (config_.study == "multigoal") {
+      config_.env.task_set = "multigoal";
+      config_.variants = {"bernoulli", "gaussian"};
+    } else if (config_.study == "duplicate-tasks") {
+      config_.env.task_set = "duplicate";
+      config_.variants = {"embedding"};
+    } else {
+      config_.env.task_set = "two-goal";
+      config_.variants = {"regularized", "unregularized"};
+    }
+  }
+
+  static analysis::EmbeddingParams embeddingParams(const agent::SkillLearner& learner) {
+    analysis::EmbeddingParams p;
+    p.family = learner.config().embedding.family;
+    const Eigen::MatrixXd m = learner.embeddingParams().cast<double>();
+    const int d = learner.zSize();
+    if (p.family == "gaussian") {
+      p.mean = m.topRows(d);
+      p.log_std = m.bottomRows(d);
+    } else {
+      p.logits = m;
+    }
+    return p;
+  }
+
+  void finalRollouts(agent::Trainer& trainer, dynamics::PointMass& env, Rng& rng, const std::string& study,
+                     const std::string& variant, int seed, int T, const std::vector<analysis::GoalRegion>& goals,
+                     reports::CsvWriter& trajectories, reports::CsvWriter& inference, reports::CsvWriter& coverage) {
+    const auto& c = config_;
+    const auto& learner = trainer.learner();
+    const int H = learner.config().inference.history;
+    std::vector<Eigen::Vector2d> ends;
+    int rollout = 0;
+    for (int task = 0; task < T; ++task) {
+      for (int k = 0; k < c.eval_rollouts; ++k, ++rollout) {
+        agent::ActOptions opt;
+        opt.mean_action = c.mean_action_rollouts;
+        const agent::EpisodeResult r = trainer.runEpisode(env, task, rng, opt);
+        const agent::Episode& ep = r.episode;
+        const int steps = static_cast<int>(ep.observations.cols());
+        const Eigen::VectorXf z = ep.z.size() ? Eigen::VectorXf(ep.z.col(0)) : Eigen::VectorXf();
+        for (int t = 0; t <= steps; ++t) {
+          const Eigen::VectorXf s = t < steps ? Eigen::VectorXf(ep.observations.col(t)) : ep.final_observation;
+          std::vector<reports::CsvValue> row = {study, variant, (long long)seed, (long long)task, (long long)rollout};
+          for (int d = 0; d < c.learner.embedding.z_size; ++d) row.push_back(d < z.size() ? double(z[d]) : NAN);
+          row.push_back((long long)t);
+          row.push_back(double(s[0]));
+          row.push_back(double(s[1]));
+          trajectories.row(row);
+        }
+        ends.emplace_back(ep.final_observation[0], ep.final_observation[1]);
+        if (!learner.config().hasLatent()) continue;
+        Eigen::MatrixXd inferred(z.size(), steps);
+        for (int i = 0; i < steps; ++i)
+          inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
+        const auto err = analysis::calcInferenceError(inferred, z.cast<double>());
+        for (int i = 0; i < steps; ++i)
+          inference.row({study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i]});
+      }
+    }
+    const auto cov = analysis::calcCoverage(ends, goals, c.coverage_min_fraction);
+    for (std::size_t g = 0; g < goals.size(); ++g) coverage.row({study, variant, (long long)seed, (long long)g, cov.fraction[g]});
+    coverage.row({study, variant, (long long)seed, (long long)-1, cov.none_fraction});
+  }
+
+  StudyText text_;
+};
+
+std::string fmtCi(const analysis::Aggregate& a, int precision = 3) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, a.mean, precision, a.ci95_low, precision, a.ci95_high);
+  return buf;
+}
+
+double num(const std::string& s) { return std::stod(s); }
+
+std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
+  DidacticConfig c;
+  c.study = text_.name;
+  try {
+    readConfig(parseToml(reports::readFile(dir / "config.toml"), (dir / "config.toml").string()), c);
+  } catch (const ConfigError& e) {
+    throw std::runtime_error(e.what());
+  }
+  std::ostringstream md;
+  md << "# " << name() << "\n\n" << description() << ".\n\n"
+     << "Generated by `skillspace report` from the CSV files of this directory. Values are means over seeds with\n"
+     << "the 95 % confidence interval of the mean (Student's t); n = number of seeds.\n\n"
+     << "| claim | variant | paper | ours (95 % CI) | n |\n|---|---|---|---|---|\n";
+
+  // Final returns per variant (last evaluation of each seed, mean over tasks).
+  const auto ret = reports::readCsv(dir / "returns.csv");
+  {
+    const auto cv = ret.column("variant"), cs = ret.column("seed"), ce = ret.column("env_steps"), cr = ret.column("return_mean");
+    std::map<std::string, std::map<std::string, std::pair<double, std::vector<double>>>> last;  // variant -> seed -> (steps, returns)
+    for (const auto& r : ret.rows) {
+      auto& l = last[r[cv]][r[cs]];
+      const double steps = num(r[ce]);
+      if (steps > l.first || l.second.empty()) {
+        if (steps > l.first) l.second.clear();
+        l.first = steps;
+      }
+      if (steps == l.first) l.second.push_back(num(r[cr]));
+    }
+    for (const auto& v : c.variants) {
+      std::vector<double> per_seed;
+      for (const auto& [seed, l] : last[v]) {
+        double s = 0;
+        for (double x : l.second) s += x;
+        per_seed.push_back(s / l.second.size());
+      }
+      const auto a = analysis::aggregate(per_seed);
+      md << "| final evaluation return (mean over tasks) | " << v << " | – | " << fmtCi(a, 2) << " | " << a.n << " |\n";
+    }
+  }
+
+  if (name() == "multigoal") {
+    const auto cov = reports::readCsv(dir / "coverage.csv");
+    const auto cv = cov.column("variant"), cs = cov.column("seed"), cg = cov.column("goal"), cf = cov.column("fraction");
+    std::map<std::string, std::map<std::string, int>> distinct;
+    for (const auto& r : cov.rows) {
+      int& n = distinct[r[cv]][r[cs]];
+      if (num(r[cg]) >= 0 && num(r[cf]) >= c.coverage_min_fraction) ++n;
+      else n += 0;
+    }
+    for (const auto& v : c.variants) {
+      std::vector<double> x;
+      for (const auto& [s, n] : distinct[v]) x.push_back(n);
+      const auto a = analysis::aggregate(x);
+      md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z|t) (fraction ≥ "
+         << c.coverage_min_fraction << ") | " << v << " | " << (v == "bernoulli" ? "4 of 4" : v == "gaussian" ? "2 of 4" : "–")
+         << " | " << fmtCi(a, 2) << " | " << a.n << " |\n";
+    }
+  }
+
+  if (name() == "duplicate-tasks") {
+    const auto kl = reports::readCsv(dir / "kl.csv");
+    const auto cs = kl.column("seed"), cu = kl.column("update"), ci = kl.column("task_i"), cj = kl.column("task_j"), ck = kl.column("kl");
+    std::map<std::string, std::pair<double, std::map<int, double>>> last;  // seed -> (update, j -> KL(t0‖tj))
+    for (const auto& r : kl.rows) {
+      if (num(r[ci]) != 0) continue;
+      auto& l = last[r[cs]];
+      if (num(r[cu]) > l.first || l.second.empty()) l = {num(r[cu]), {}};
+      if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
+    }
+    for (int j = 1; j < 4; ++j) {
+      std::vector<double> x;
+      for (const auto& [s, l] : last)
+        if (l.second.count(j)) x.push_back(l.second.at(j));
+      const auto a = analysis::aggregate(x);
+      md << "| final KL(p(z|t1) ‖ p(z|t" << j + 1 << ")) | embedding | " << (j == 2 ? "≈ 0 (identical tasks)" : "large")
+         << " | " << fmtCi(a) << " | " << a.n << " |\n";
+    }
+  }
+
+  if (name() == "two-goal") {
+    const auto ie = reports::readCsv(dir / "inference_error.csv");
+    const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column("abs_error");
+    std::map<std::string, std::map<std::string, std::pair<double, int>>> acc;
+    for (const auto& r : ie.rows) {
+      auto& a = acc[r[cv]][r[cs]];
+      a.first += num(r[ce]);
+      a.second += 1;
+    }
+    for (const auto& v : c.variants) {
+      std::vector<double> x;
+      for (const auto& [s, a] : acc[v]) x.push_back(a.first / a.second);
+      const auto a = analysis::aggregate(x);
+      md << "| mean inference error |E_q[z|a,s^H] − z| over steps and rollouts | " << v << " | "
+         << (v == "regularized" ? "lower" : "higher (constant residual)") << " | " << fmtCi(a) << " | " << a.n << " |\n";
+    }
+  }
+  md << "\nDefinitions: analysis/goal_coverage.h (coverage), analysis/inference_error.h (inference error),\n"
+     << "analysis/embedding_kl.h (KL). Columns of every CSV: reports/README.md.\n";
+  reports::writeFileAtomic(dir / "summary.md", md.str());
+  std::vector<std::string> written = {"summary.md"};
+
+  // Figures (gnuplot): trajectories over the goal regions, returns, and the study's own curve.
+  const auto layout = dynamics::makeTaskLayout(c.env);
+  std::ostringstream goals;
+  int obj = 1;
+  for (const auto& g : layout.goals)
+    goals << "set object " << obj++ << " circle at " << g.x << "," << g.y << " size " << c.env.goal_radius
+          << " fc rgb '#c8e6c9' fs solid 0.6 noborder behind\n";
+  const int xcol = 5 + c.learner.embedding.z_size + 2, ycol = xcol + 1;
+  for (const auto& v : c.variants) {
+    std::ostringstream g;
+    g << goals.str() << "set size ratio -1\nset key off\nset title '" << name() << ", " << v
+      << ": rollouts with z ~ p(z|t) (seed " << 0 << "); green: goal regions'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n"
+      << "plot 'trajectories.csv' skip 1 using (strcol(2) eq '" << v << "' && $3 == " << c.seeds.front() << " ? $" << xcol
+      << " : 1/0):" << ycol << ":5 with lines lc variable lw 1\n";
+    for (const auto& f : reports::renderFigure(dir, "trajectories_" + v, g.str())) written.push_back(f);
+  }
+  {
+    std::ostringstream g;
+    g << "set key top left\nset title '" << name() << ": evaluation return (mean over seeds and tasks)'\n"
+      << "set xlabel 'environment steps'\nset ylabel 'return'\nplot ";
+    for (std::size_t i = 0; i < c.variants.size(); ++i)
+      g << (i ? ", " : "") << "'returns.csv' skip 1 using 4:(strcol(2) eq '" << c.variants[i] << "' ? $6 : 1/0) smooth unique with linespoints title '"
+        << c.variants[i] << "'";
+    g << "\n";
+    for (const auto& f : reports::renderFigure(dir, "returns", g.str())) written.push_back(f);
+  }
+  if (name() == "duplicate-tasks") {
+    std::ostringstream g;
+    g << "set key top right\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
+      << "set xlabel 'learner updates'\nset ylabel 'KL'\nplot ";
+    for (int j = 1; j < 4; ++j)
+      g << (j > 1 ? ", " : "") << "'kl.csv' skip 1 using 4:($5 == 0 && $6 == " << j << " ? $7 + 1e-6 : 1/0) smooth unique with lines lw 2 title 'KL(t1||t"
+        << j + 1 << ")'";
+    g << "\n";
+    for (const auto& f : reports::renderFigure(dir, "kl", g.str())) written.push_back(f);
+  }
+  if (name() == "two-goal") {
+    std::ostringstream g;
+    g << "set key top right\nset title 'inference error along an episode (mean over rollouts and seeds)'\n"
+      << "set xlabel 'step'\nset ylabel '|E_q[z|a,s^H] - z|'\nplot ";
+    for (std::size_t i = 0; i < c.variants.size(); ++i)
+      g << (i ? ", " : "") << "'inference_error.csv' skip 1 using 6:(strcol(2) eq '" << c.variants[i] << "' ? $7 : 1/0) smooth unique with lines lw 2 title '"
+        << c.variants[i] << "'";
+    g << "\n";
+    for (const auto& f : reports::renderFigure(dir, "inference_error", g.str())) written.push_back(f);
+  }
+  return written;
+}
+
+}  // namespace
+
+std::unique_ptr<Study> makeDidacticStudy(const std::string& name) {
+  for (const auto& t : kStudies)
+    if (name == t.name) return std::make_unique<Didactic>(t);
+  throw ConfigError("makeDidacticStudy: unknown study " + name);
+}
+
+}  // namespace skillspace::experiments

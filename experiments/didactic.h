@@ -1,0 +1,59 @@
+// The didactic point-mass studies of the paper's section 6.1 and appendix A.6:
+//   multigoal        Fig. 2 left/middle: T = 1, four goals, sparse reward; variants bernoulli, gaussian.
+//                    Claim: Bernoulli z covers 4 of 4 goals, Gaussian z 2 of 4.
+//   duplicate-tasks  Fig. 2 right: T = 4, tasks 1 and 3 identical. Claim: KL(t1‖t3) → ≈ 0, others large.
+//   two-goal         Fig. 5: T = 2, goals left and right, 3-D Gaussian z; variants regularized (α2 > 0) and
+//                    unregularized (α2 = 0, q_ψ trained as a probe). Claim: lower inference error with.
+// One runner: train the skill-embedding learner per variant and seed (agent/trainer.h), evaluate the
+// returns every `eval_period` environment steps, record the KL matrix between task embeddings at every
+// metrics report, then roll out `eval_rollouts` sampled z per task for trajectories, goal coverage and
+// the inference error. CSV columns: reports/README.md.
+#pragma once
+
+#include <memory>
+
+#include "agent/learner_config.h"
+#include "dynamics/point_mass.h"
+#include "experiments/study.h"
+
+namespace skillspace::experiments {
+
+struct DidacticConfig {
+  std::string study = "multigoal";
+  std::vector<int> seeds = {0, 1, 2};
+  // bernoulli | gaussian: learner.embedding.family; regularized | unregularized: learner.variant
+  // embedding | no-kl; embedding: the learner section as written.
+  std::vector<std::string> variants = {"bernoulli", "gaussian"};
+  int env_steps = 20000;       // training budget per run (environment steps)
+  int eval_period = 5000;      // environment steps between evaluations
+  int eval_episodes = 10;      // per task and evaluation (z ~ p(z|t), sampled actions)
+  int eval_rollouts = 20;      // final rollouts per task for trajectories, coverage, inference error
+  bool mean_action_rollouts = true;  // final rollouts act with the policy mean, so the path shows the skill z
+  double coverage_min_fraction = 0.05;  // analysis/goal_coverage.h
+  double skill_kl_threshold = 0.5;      // analysis/embedding_kl.h: tasks with symmetric KL below are one skill
+  dynamics::PointMassConfig env;
+  agent::LearnerConfig learner;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("study", study, {"multigoal", "duplicate-tasks", "two-goal"});
+    v.field("seeds", seeds, 0, 1000000);
+    v.field("variants", variants, {"bernoulli", "gaussian", "regularized", "unregularized", "embedding"});
+    v.field("env_steps", env_steps, 1, 100000000);
+    v.field("eval_period", eval_period, 1, 100000000);
+    v.field("eval_episodes", eval_episodes, 1, 100000);
+    v.field("eval_rollouts", eval_rollouts, 1, 100000);
+    v.field("mean_action_rollouts", mean_action_rollouts);
+    v.field("coverage_min_fraction", coverage_min_fraction, 0.0, 1.0);
+    v.field("skill_kl_threshold", skill_kl_threshold, 0.0, 1e9);
+    v.section("env", env);
+    v.section("learner", learner);
+  }
+  void validate() const;
+  // The learner config of one variant.
+  agent::LearnerConfig learnerFor(const std::string& variant) const;
+};
+
+std::unique_ptr<Study> makeDidacticStudy(const std::string& name);
+
+}  // namespace skillspace::experiments

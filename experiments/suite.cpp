@@ -1,0 +1,69 @@
+#include "experiments/suite.h"
+
+#include <chrono>
+#include <ostream>
+
+#include "reports/atomic_file.h"
+#include "reports/run_directory.h"
+
+namespace skillspace::experiments {
+
+namespace {
+
+class Suite final : public ConfiguredStudy<SuiteConfig> {
+ public:
+  std::string name() const override { return "didactic"; }
+  std::string description() const override {
+    return "the didactic suite: multigoal, duplicate-tasks and two-goal, all variants (the main job)";
+  }
+
+  void run(RunContext& ctx) override {
+    for (const auto& s : config_.studies) {
+      auto study = makeStudy(s);
+      study->configure(parseToml(defaultConfigText(s), "experiments/configs/" + s + ".toml"));
+      study->setSeeds(ctx.seeds);
+      const auto dir = ctx.dir / s;
+      reports::prepareRunDirectory(dir, true);
+      reports::writeFileAtomic(dir / "config.toml", study->resolvedConfig());
+      reports::RunManifest m;
+      m.study = s;
+      m.seeds = ctx.seeds;
+      m.threads = ctx.threads;
+      m.command_line = "part of the didactic suite in " + ctx.dir.string();
+      m.start_time = reports::nowIso8601();
+      m.status = "running";
+      reports::writeManifest(dir, m);
+      RunContext sub = ctx;
+      sub.dir = dir;
+      sub.outputs = {"config.toml", "manifest.json"};
+      const auto t0 = std::chrono::steady_clock::now();
+      study->run(sub);
+      m.end_time = reports::nowIso8601();
+      m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      m.status = "success";
+      m.outputs = sub.outputs;
+      reports::writeManifest(dir, m);
+      for (const auto& f : sub.outputs) ctx.outputs.push_back(s + "/" + f);
+      if (!ctx.quiet) *ctx.log << s << ": " << (dir / "summary.md").string() << " (" << m.wall_seconds << " s)\n";
+    }
+    report(ctx.dir, *ctx.log);
+    ctx.outputs.push_back("summary.md");
+  }
+
+  std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) override {
+    std::string md = "# The didactic suite\n\nOne section per study, each from its own `summary.md`.\n\n";
+    for (const auto& s : config_.studies) {
+      if (!std::filesystem::exists(dir / s / "manifest.json")) continue;
+      makeStudy(s)->report(dir / s, log);
+      md += "## " + s + "\n\n" + reports::readFile(dir / s / "summary.md") + "\n";
+    }
+    reports::writeFileAtomic(dir / "summary.md", md);
+    return {"summary.md"};
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Study> makeSuiteStudy() { return std::make_unique<Suite>(); }
+
+}  // namespace skillspace::experiments
