@@ -7,6 +7,7 @@
 #include <map>
 
 #include "agent/learner_bench.h"
+#include "dynamics/bench_dynamics.h"
 #include "dynamics/point_mass.h"
 #include "experiments/config_io.h"
 #include "reports/csv.h"
@@ -67,9 +68,27 @@ void benchPointMass(const BenchOptions& o, std::ostream& out) {
   }
 }
 
+// Manipulation scenes (dynamics/bench_dynamics.h): control steps per second at 20 Hz with random torques
+// and a contact-heavy scripted motion, and the reset time.
+void benchDynamics(const BenchOptions& o, std::ostream& out) {
+  const auto rows = dynamics::runDynamicsBench();
+  if (o.csv) {
+    out << dynamics::formatDynamicsBenchCsv(rows);
+    return;
+  }
+  out << "manipulation scenes, 20 Hz control\n";
+  char buf[256];
+  for (const auto& r : rows) {
+    std::snprintf(buf, sizeof buf, "  %-16s %-8s %8.0f control steps/s   reset %6.1f us   %5.1f internal steps/step\n",
+                  r.scene.c_str(), r.motion.c_str(), r.control_steps_per_s, r.reset_us, r.internal_steps_per_control_step);
+    out << buf;
+  }
+}
+
 const std::map<std::string, std::function<void(const BenchOptions&, std::ostream&)>>& benches() {
   static const std::map<std::string, std::function<void(const BenchOptions&, std::ostream&)>> b = {
       {"pointmass", benchPointMass},
+      {"dynamics", benchDynamics},
       {"learner", [](const BenchOptions& o, std::ostream& out) { agent::benchLearner(o.csv, out); }},
   };
   return b;
