@@ -9,10 +9,10 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgtest-dev googletest
   gnuplot-nox
+  # A one-node SLURM on localhost for the batch-sweep integration test (tests/slurm/); no services are
+  # enabled or started by the test, it runs the daemons itself.
+  slurmctld slurmd slurm-client munge
 )
-if [[ "${SKILLSPACE_WITH_SLURM:-0}" == 1 ]]; then
-  packages+=(slurmctld slurmd slurm-client munge)
-fi
 
 missing=()
 for p in "${packages[@]}"; do
