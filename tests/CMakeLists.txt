@@ -25,3 +25,7 @@ foreach(_src ${_tests})
   add_dependencies(${_name} skillspace cvode_point_mass)
   gtest_discover_tests(${_name} PROPERTIES LABELS ${_label} DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# The SLURM job-array sweep on a real one-node SLURM on localhost (tests/slurm/run_slurm_test.sh; needs root).
+add_test(NAME slurm_sweep COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/run_slurm_test.sh $<TARGET_FILE:skillspace>)
+set_tests_properties(slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
