@@ -89,7 +89,7 @@ free_port() {
 ctld_port=$(free_port) || fail "no free port"
 slurmd_port=$(free_port "$ctld_port") || fail "no free port"
 cpus=$(nproc)
-mkdir -p "$tmp/state" "$tmp/spool" "$tmp/log"
+mkdir -p "$tmp/state" "$tmp/spool/slurmd-localhost" "$tmp/log"
 export SLURM_CONF=$tmp/slurm.conf
 cat > "$SLURM_CONF" <<CONF
 ClusterName=skillspace-test
@@ -148,7 +148,7 @@ out=$tmp/sweep
 cd "$tmp"
 sweep() {
   SKILLSPACE_BIN=$bin timeout 120 bash "$root/experiments/scripts/sweep_slurm.sh" \
-    pointmass-random "$out" 0-1 "episodes=2,3" -- --wait "$@"
+    pointmass-random "$out" 0-1 "episodes=2,3" -- --wait
 }
 sub=$(sweep 2>&1) || { echo "$sub" >&2; fail "sbatch --wait did not succeed"; }
 echo "$sub" >&2
