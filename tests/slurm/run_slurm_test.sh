@@ -5,8 +5,11 @@
 # munge user on its own socket, then slurmctld and slurmd (-N localhost) with a minimal slurm.conf in a
 # temp dir (linuxproc proctrack, no cgroups, free ports picked at start, state/spool/logs in the temp dir),
 # waits for the node to be idle, submits a 2 seeds x 2 values sweep of pointmass-random with
-# `sbatch --wait`, checks every task's output, and stops the daemons by PID on exit. Any failure,
-# including SLURM not starting, fails the test with the daemons' logs; it never skips.
+# `sbatch --wait`, checks every task's output, resubmits after marking one run failed (only that one
+# runs again) and once more (nothing is submitted), and stops the daemons by PID on exit (scancel first if
+# the test failed). Bounds: 30 s for the node to come up, 60 s per submission. Any failure, including
+# SLURM not starting, fails the test with the daemons' logs; it never skips. A system munged or SLURM
+# already running is left alone: this one uses its own munge socket, ports, state and SLURM_CONF.
 #   tests/slurm/run_slurm_test.sh [SKILLSPACE_BIN]   (env SKILLSPACE_SLURM_TEST_KEEP=1 keeps the temp dir)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -147,7 +150,7 @@ echo "slurm_sweep: one-node SLURM up in $((SECONDS - start)) s (ports $ctld_port
 out=$tmp/sweep
 cd "$tmp"
 sweep() {
-  SKILLSPACE_BIN=$bin timeout 120 bash "$root/experiments/scripts/sweep_slurm.sh" \
+  SKILLSPACE_BIN=$bin timeout 60 bash "$root/experiments/scripts/sweep_slurm.sh" \
     pointmass-random "$out" 0-1 "episodes=2,3" -- --wait
 }
 sub=$(sweep 2>&1) || { echo "$sub" >&2; fail "sbatch --wait did not succeed"; }
