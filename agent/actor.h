@@ -36,6 +36,9 @@ class Actor {
   void syncFrom(const SkillLearner& learner);
   // Refresh from flat parameter vectors (as published by the threaded trainer).
   void setParams(const Eigen::VectorXf& policy_params, const Eigen::VectorXf& embedding_params);
+  // The snapshot itself (checkpoints): flat parameter vectors (the embedding's is empty without a latent).
+  const Eigen::VectorXf& policyParams() const { return policy_.params(); }
+  const Eigen::VectorXf& embeddingParams() const { return embedding_.params(); }
 
   // One episode of `task` on env, all randomness from rng.
   EpisodeResult runEpisode(dynamics::Environment& env, int task, Rng& rng, const ActOptions& options = {});

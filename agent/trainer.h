@@ -67,6 +67,17 @@ class Trainer {
   // RNG states for checkpoints: replay sampling, and one per actor (actor k uses actorRng(k)).
   Rng& sampleRng() { return sample_rng_; }
   Rng& actorRng(int k) { return actor_rngs_.at(k); }
+  // Checkpoint restore (agent/learner_checkpoint.h): the config, the actors (their parameter snapshots and
+  // task rotation) and the episode counters. Call between train() calls only.
+  const LearnerConfig& config() const { return config_; }
+  int actorCount() const { return static_cast<int>(actors_.size()); }
+  Actor& actor(int k) { return *actors_.at(k); }
+  int nextTask(int k) const { return next_task_.at(k); }
+  void setNextTask(int k, int task) { next_task_.at(k) = task; }
+  void setCounters(std::int64_t env_steps, std::int64_t episodes) {
+    env_steps_ = env_steps;
+    episodes_ = episodes;
+  }
 
   // An evaluation episode with the current parameters (no replay, no counters): a fixed latent (z for the
   // embedding variants) if given, else z ~ p(z|t); mean or sampled actions.
