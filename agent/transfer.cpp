@@ -1,0 +1,381 @@
+// Transfer over the learned embedding (paper section 5; DESIGN.md "Transfer"), and the NLopt search baseline.
+#include "agent/transfer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "agent/checkpoint.h"
+#include "agent/distributions.h"
+#include "agent/learner_checkpoint.h"
+
+namespace skillspace::agent {
+
+void TransferConfig::validate() const {
+  if (method != "embedding" && method != "no-kl" && method != "task-id" && method != "flat" &&
+      method != "nlopt-search")
+    throw std::invalid_argument("config: method must be one of embedding, no-kl, task-id, flat, nlopt-search, got " +
+                                method);
+  if (hold_steps < 1) throw std::invalid_argument("config: hold_steps must be in [1, 100000], got " +
+                                                  std::to_string(hold_steps));
+  if (!(task_vector_low < task_vector_high))
+    throw std::invalid_argument("config: task_vector_low must be below task_vector_high");
+  if (eval_period < 1 || env_steps < 1 || eval_episodes < 1)
+    throw std::invalid_argument("config: env_steps, eval_period and eval_episodes must be positive");
+  if (learner.variant != "flat")
+    throw std::invalid_argument("config: learner.variant must be flat (the high-level learner), got " +
+                                learner.variant);
+  learner.validate();
+  nlopt_search.validate();
+}
+
+// --- the frozen policy ---
+
+FrozenSkill::FrozenSkill(const SkillLearner& learner)
+    : S_(learner.observationSize()),
+      A_(learner.actionSize()),
+      cond_(learner.latentSize()),
+      ls_lo_(static_cast<float>(learner.config().policy.log_std_min)),
+      ls_hi_(learner.policyLogStdMax()),
+      center_(learner.actionCenter()),
+      half_(learner.actionHalfRange()),
+      policy_(learner.policyNet()) {
+  policy_.reserve(1);
+  x_.resize(S_ + cond_, 1);
+  eps_.resize(A_, 1);
+  u_.resize(A_, 1);
+}
+
+Eigen::VectorXd FrozenSkill::act(const Eigen::VectorXd& s, const Eigen::VectorXf& c, Rng& rng, bool mean_action) {
+  if (s.size() != S_ || c.size() != cond_)
+    throw std::invalid_argument("FrozenSkill::act: observation " + std::to_string(s.size()) + " / latent " +
+                                std::to_string(c.size()) + ", expected " + std::to_string(S_) + " / " +
+                                std::to_string(cond_));
+  x_.col(0).head(S_) = s.cast<float>();
+  if (cond_ > 0) x_.col(0).tail(cond_) = c;
+  const Eigen::MatrixXf raw = policy_.forward(x_);
+  policyHead<float>(raw, center_, half_, ls_lo_, ls_hi_, mean_, log_std_);
+  // a ~ π(·|s, z): the frozen policy samples its actions (DESIGN.md "Transfer")
+  if (mean_action) {
+    u_ = mean_;
+  } else {
+    DiagGaussian<float>::sampleNoise(rng, eps_);
+    DiagGaussian<float>::sample(mean_, log_std_, eps_, u_);
+  }
+  return u_.col(0).cast<double>();
+}
+
+Eigen::VectorXd ObservationMap::apply(const Eigen::VectorXd& x) const {
+  Eigen::VectorXd s(indices.size());
+  for (std::size_t i = 0; i < indices.size(); ++i) s[i] = x[indices[i]];
+  return s;
+}
+
+ObservationMap makeObservationMap(const std::vector<int>& configured, int new_size, int skill_size) {
+  ObservationMap m;
+  if (configured.empty()) {
+    if (new_size < skill_size)
+      throw std::invalid_argument("transfer: the new task's observation size " + std::to_string(new_size) +
+                                  " is smaller than the checkpoint's observation size " +
+                                  std::to_string(skill_size) + " (set transfer.skill_observation)");
+    for (int i = 0; i < skill_size; ++i) m.indices.push_back(i);
+    return m;
+  }
+  if (static_cast<int>(configured.size()) != skill_size)
+    throw std::invalid_argument("transfer: skill_observation has " + std::to_string(configured.size()) +
+                                " entries, the checkpoint's observation size is " + std::to_string(skill_size));
+  for (int i : configured)
+    if (i < 0 || i >= new_size)
+      throw std::invalid_argument("transfer: skill_observation index " + std::to_string(i) +
+                                  " is outside the new task's observation size " + std::to_string(new_size));
+  m.indices = configured;
+  return m;
+}
+
+EmbeddingBox transferBox(const SkillLearner& frozen, double sigmas, double task_low, double task_high) {
+  const std::string& variant = frozen.config().variant;
+  const int d = frozen.latentSize();
+  if (variant == "task-id") {
+    return {Eigen::VectorXd::Constant(d, task_low), Eigen::VectorXd::Constant(d, task_high)};
+  }
+  if (variant == "flat") throw std::invalid_argument("transfer: a flat checkpoint has no latent to transfer over");
+  if (frozen.config().embedding.family == "bernoulli")
+    return {Eigen::VectorXd::Zero(d), Eigen::VectorXd::Ones(d)};
+  // marginal p(z) = (1/T) Σ_t N(μ_t, σ_t²): mean = avg μ_t, var = avg(σ_t² + μ_t²) − mean²
+  const Eigen::MatrixXd p = frozen.embeddingParams().cast<double>();
+  const Eigen::MatrixXd mu = p.topRows(d);
+  const Eigen::MatrixXd var_t = (2.0 * p.bottomRows(d)).array().exp();
+  const Eigen::VectorXd mean = mu.rowwise().mean();
+  const Eigen::VectorXd second = (var_t.array() + mu.array().square()).matrix().rowwise().mean();
+  const Eigen::VectorXd stddev = (second.array() - mean.array().square()).max(1e-12).sqrt();
+  return marginalBox(mean, stddev, sigmas);
+}
+
+// --- the high-level environment ---
+
+TransferEnvironment::TransferEnvironment(const dynamics::Environment& base, FrozenSkill skill, ObservationMap map,
+                                         EmbeddingBox box, int hold_steps)
+    : base_(base.clone()),
+      skill_(std::move(skill)),
+      map_(std::move(map)),
+      box_(std::move(box)),
+      hold_(hold_steps),
+      low_steps_(std::make_shared<std::atomic<std::int64_t>>(0)) {
+  const dynamics::EnvSpec& b = base_->spec();
+  if (hold_ < 1) throw std::invalid_argument("TransferEnvironment: hold_steps must be >= 1");
+  if (b.action_size != skill_.actionSize())
+    throw std::invalid_argument("TransferEnvironment: action size is " + std::to_string(skill_.actionSize()) +
+                                " in the frozen policy, the task's is " + std::to_string(b.action_size));
+  if (static_cast<int>(map_.indices.size()) != skill_.observationSize())
+    throw std::invalid_argument("TransferEnvironment: the observation map has the wrong size");
+  if (box_.lower.size() != skill_.latentSize() || box_.upper.size() != skill_.latentSize())
+    throw std::invalid_argument("TransferEnvironment: the box has the wrong size");
+  spec_.name = "transfer/" + b.name;
+  spec_.observation_size = b.observation_size;
+  spec_.action_size = skill_.latentSize();
+  spec_.action_low = box_.lower;
+  spec_.action_high = box_.upper;
+  spec_.task_count = b.task_count;
+  spec_.horizon = b.horizon > 0 ? (b.horizon + hold_ - 1) / hold_ : 0;
+  spec_.control_period = b.control_period * hold_;
+}
+
+Eigen::VectorXd TransferEnvironment::reset(int task, Rng& rng) {
+  obs_ = base_->reset(task, rng);
+  skill_rng_.seed(rng());
+  ++counters_.episodes;
+  if (recording_) trace_ = TransferTrace{};
+  return obs_;
+}
+
+dynamics::StepResult TransferEnvironment::step(const Eigen::VectorXd& z) {
+  const Eigen::VectorXd zc = z.cwiseMax(box_.lower).cwiseMin(box_.upper);
+  if ((zc.array() != z.array()).any()) ++counters_.clipped_steps;
+  const Eigen::VectorXf zf = zc.cast<float>();
+  ++counters_.steps;
+  dynamics::StepResult out;
+  // r^h = Σ_{k < K_h} r_k, z held (DESIGN.md "Transfer")
+  for (int k = 0; k < hold_; ++k) {
+    const Eigen::VectorXd a = skill_.act(map_.apply(obs_), zf, skill_rng_, /*mean_action=*/false);
+    dynamics::StepResult r = base_->step(a);
+    low_steps_->fetch_add(1);
+    if (recording_) {
+      const Eigen::Index j = trace_.rewards.size();
+      trace_.z.conservativeResize(zc.size(), j + 1);
+      trace_.z.col(j) = zc;
+      trace_.observations.conservativeResize(obs_.size(), j + 1);
+      trace_.observations.col(j) = obs_;
+      trace_.rewards.conservativeResize(j + 1);
+      trace_.rewards[j] = r.reward;
+      trace_.episode_return += r.reward;
+    }
+    out.reward += r.reward;
+    obs_ = r.observation;
+    out.terminal = r.terminal;
+    out.truncated = r.truncated;
+    out.truncation_reason = r.truncation_reason;
+    if (r.terminal || r.truncated) break;
+  }
+  out.observation = obs_;
+  return out;
+}
+
+std::unique_ptr<dynamics::Environment> TransferEnvironment::clone() const {
+  auto c = std::make_unique<TransferEnvironment>(*base_, skill_, map_, box_, hold_);
+  c->low_steps_ = low_steps_;
+  return c;
+}
+
+double frozenReturn(dynamics::Environment& env, FrozenSkill& skill, const ObservationMap& map,
+                    const Eigen::VectorXd& x, int hold, const EpisodeSeeds& seeds, bool mean_action, int task,
+                    std::int64_t* steps) {
+  const int d = skill.latentSize();
+  if (d == 0 || x.size() % d != 0) throw std::invalid_argument("frozenReturn: x must hold whole z's");
+  const int S = static_cast<int>(x.size() / d);
+  const int horizon = std::max(1, env.spec().horizon);
+  double sum = 0;
+  for (std::uint64_t seed : seeds) {
+    Rng rng(seed);
+    Eigen::VectorXd obs = env.reset(task, rng);
+    for (int j = 0; j < horizon; ++j) {
+      const int k = std::min(j / hold, S - 1);
+      const Eigen::VectorXf z = x.segment(k * d, d).cast<float>();
+      const dynamics::StepResult r = env.step(skill.act(map.apply(obs), z, rng, mean_action));
+      sum += r.reward;
+      obs = r.observation;
+      if (steps) ++*steps;
+      if (r.terminal || r.truncated) break;
+    }
+  }
+  return seeds.empty() ? 0.0 : sum / static_cast<double>(seeds.size());
+}
+
+// --- a transfer run ---
+
+TransferRun::TransferRun(const TransferConfig& config, const dynamics::Environment& new_task, std::uint64_t seed)
+    : config_(config) {
+  config_.validate();
+  if (config_.method != "flat") {
+    if (config_.checkpoint.empty())
+      throw std::invalid_argument("config: transfer.checkpoint is required for method " + config_.method);
+    pretrained_ = loadSkillLearner(config_.checkpoint);
+  }
+  setUp(new_task, seed);
+}
+
+TransferRun::TransferRun(const TransferConfig& config, const dynamics::Environment& new_task,
+                         const SkillLearner& pretrained, std::uint64_t seed)
+    : config_(config) {
+  config_.validate();
+  if (config_.method != "flat") pretrained_ = std::make_unique<SkillLearner>(pretrained);
+  setUp(new_task, seed);
+}
+
+TransferRun::~TransferRun() = default;
+
+void TransferRun::setUp(const dynamics::Environment& new_task, std::uint64_t seed) {
+  new_task_ = new_task.clone();
+  rng_.seed(seed ^ 0x7472616e73666572ULL);
+  const dynamics::EnvSpec& spec = new_task_->spec();
+  LearnerConfig lc = config_.learner;
+  lc.variant = "flat";
+  if (config_.method == "flat") {
+    trainer_ = std::make_unique<Trainer>(spec, lc, seed);
+    return;
+  }
+  const SkillLearner& pre = *pretrained_;
+  const std::string where = config_.checkpoint.empty() ? "the pre-trained learner" : "checkpoint '" + config_.checkpoint + "'";
+  const std::string& variant = pre.config().variant;
+  const bool ok = config_.method == "nlopt-search" ? variant != "flat" : variant == config_.method;
+  if (!ok)
+    throw std::invalid_argument("transfer: method " + config_.method + " needs a learner pre-trained with variant " +
+                                (config_.method == "nlopt-search" ? std::string("embedding, no-kl or task-id")
+                                                                  : config_.method) +
+                                ", " + where + " has variant " + variant);
+  if (pre.actionSize() != spec.action_size)
+    throw std::invalid_argument("transfer: action size is " + std::to_string(pre.actionSize()) + " in " + where +
+                                ", expected " + std::to_string(spec.action_size) + " (the new task's)");
+  const dynamics::EnvSpec& ps = pre.spec();
+  if (ps.action_low.size() == spec.action_low.size() && ps.action_high.size() == spec.action_high.size() &&
+      (ps.action_low != spec.action_low || ps.action_high != spec.action_high))
+    throw std::invalid_argument("transfer: the action bounds of " + where + " differ from the new task's");
+  try {
+    map_ = makeObservationMap(config_.skill_observation, spec.observation_size, pre.observationSize());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string(e.what()) + " [" + where + "]");
+  }
+  box_ = transferBox(pre, config_.box_sigmas, config_.task_vector_low, config_.task_vector_high);
+  if (config_.method == "nlopt-search") {
+    eval_env_ = std::make_unique<TransferEnvironment>(*new_task_, FrozenSkill(pre), map_, box_, 1);
+    return;
+  }
+  train_env_ = std::make_unique<TransferEnvironment>(*new_task_, FrozenSkill(pre), map_, box_, config_.hold_steps);
+  eval_env_ = std::make_unique<TransferEnvironment>(*new_task_, FrozenSkill(pre), map_, box_, config_.hold_steps);
+  // γ_h = γ^{K_h}: one high-level step is K_h low-level steps
+  lc.retrace.gamma = std::pow(config_.learner.retrace.gamma, config_.hold_steps);
+  trainer_ = std::make_unique<Trainer>(train_env_->spec(), lc, seed);
+}
+
+std::int64_t TransferRun::lowSteps() const {
+  if (train_env_) return train_env_->lowLevelSteps();
+  return trainer_ ? trainer_->envSteps() : 0;
+}
+
+double TransferRun::evaluate(Rng& rng) {
+  const int E = config_.eval_episodes;
+  if (config_.method == "nlopt-search") {
+    if (!search_) throw std::logic_error("TransferRun::evaluate: run() the search first");
+    EpisodeSeeds seeds(E);
+    for (auto& s : seeds) s = rng();
+    FrozenSkill skill(*pretrained_);
+    return frozenReturn(*new_task_, skill, map_, search_->best, config_.nlopt_search.hold_steps, seeds);
+  }
+  ActOptions opt;
+  opt.mean_action = config_.eval_mean_action;
+  double sum = 0;
+  for (int e = 0; e < E; ++e)
+    sum += trainer_->runEpisode(train_env_ ? static_cast<dynamics::Environment&>(*eval_env_) : *new_task_, 0, rng, opt)
+               .episode_return;
+  return sum / E;
+}
+
+TransferResult TransferRun::run(const TransferCurveCallback& on_point, const ProgressCallback& on_progress) {
+  TransferResult res;
+  auto emit = [&](std::int64_t steps, double ret) {
+    res.curve.push_back({steps, ret});
+    if (on_point) on_point(res.curve.back());
+  };
+  if (config_.method == "nlopt-search") {
+    FrozenSkill skill(*pretrained_);
+    std::int64_t steps = 0;
+    double best = -std::numeric_limits<double>::infinity();
+    EpisodeSeeds search_seeds;
+    const int hold = config_.nlopt_search.hold_steps;
+    auto evaluate = [&](const Eigen::VectorXd& x, const EpisodeSeeds& seeds) {
+      if (search_seeds.empty()) search_seeds = seeds;
+      const bool searching = seeds == search_seeds;
+      const double r = frozenReturn(*new_task_, skill, map_, x, hold, seeds, false, 0, searching ? &steps : nullptr);
+      if (searching) {
+        if (std::isfinite(r)) best = std::max(best, r);
+        emit(steps, best);
+        if (on_progress) on_progress(steps, 0);
+      }
+      return r;
+    };
+    search_ = searchEmbedding(config_.nlopt_search, box_, evaluate, rng_);
+    res.search = search_;
+    res.final_return = search_->fresh_return;
+    return res;
+  }
+  Rng eval_rng(rng_());
+  emit(0, evaluate(eval_rng));
+  const std::int64_t budget = config_.env_steps;
+  const int hold = train_env_ ? config_.hold_steps : 1;
+  for (std::int64_t next = config_.eval_period;; next += config_.eval_period) {
+    const std::int64_t target = std::min<std::int64_t>(next, budget);
+    while (lowSteps() < target) {
+      const std::int64_t more = (target - lowSteps() + hold - 1) / hold;
+      trainer_->train(train_env_ ? static_cast<const dynamics::Environment&>(*train_env_) : *new_task_,
+                      trainer_->envSteps() + std::max<std::int64_t>(1, more));
+    }
+    res.final_return = evaluate(eval_rng);
+    emit(lowSteps(), res.final_return);
+    if (on_progress) on_progress(lowSteps(), budget);
+    if (target >= budget) break;
+  }
+  return res;
+}
+
+TransferTrace TransferRun::traceEpisode(Rng& rng) {
+  if (config_.method == "flat") {
+    ActOptions opt;
+    opt.mean_action = config_.eval_mean_action;
+    const EpisodeResult r = trainer_->runEpisode(*new_task_, 0, rng, opt);
+    TransferTrace t;
+    t.observations = r.episode.observations.cast<double>();
+    t.rewards = r.episode.rewards.cast<double>();
+    t.z.resize(0, r.steps);
+    t.episode_return = r.episode_return;
+    return t;
+  }
+  eval_env_->setRecording(true);
+  if (config_.method == "nlopt-search") {
+    if (!search_) throw std::logic_error("TransferRun::traceEpisode: run() the search first");
+    const int d = static_cast<int>(box_.lower.size());
+    const int S = static_cast<int>(search_->best.size() / d);
+    const int hold = config_.nlopt_search.hold_steps;
+    eval_env_->reset(0, rng);
+    for (int j = 0; j < std::max(1, new_task_->spec().horizon); ++j) {
+      const dynamics::StepResult r = eval_env_->step(search_->best.segment(std::min(j / hold, S - 1) * d, d));
+      if (r.terminal || r.truncated) break;
+    }
+  } else {
+    ActOptions opt;
+    opt.mean_action = config_.eval_mean_action;
+    trainer_->runEpisode(*eval_env_, 0, rng, opt);
+  }
+  eval_env_->setRecording(false);
+  return eval_env_->trace();
+}
+
+}  // namespace skillspace::agent

@@ -1,0 +1,70 @@
+// The R_ref checks of transfer (agent/transfer.h; issue 4 tests): on a new task equal to pre-training task k,
+// nlopt-search finds a z whose mean return is >= R_ref - tol, and the high-level policy reaches R_ref - tol
+// too, where R_ref is the frozen policy's mean return on task k with z ~ p(z|t_k). Needs a pre-training that
+// actually learned the tasks, hence slow.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "agent/transfer.h"
+#include "dynamics/point_mass.h"
+#include "transfer_test_util.h"
+
+namespace skillspace::agent {
+namespace {
+
+using namespace test;
+constexpr int kPretrainSteps = 40000;
+
+TEST(Transfer, NloptSearchReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  const auto l = loadSkillLearner(p.embedding);
+  dynamics::PointMass four(pointMass("four-directions"));
+  for (int k : {0, 2}) {
+    SCOPED_TRACE(k);
+    const double r_ref = referenceReturn(*l, k, 100, 7 + k);
+    OneTask task_k(four, k);
+    TransferConfig tc = smallTransfer("nlopt-search", p.embedding);
+    tc.nlopt_search.budget_episodes = 400;
+    tc.nlopt_search.episodes_per_candidate = 10;
+    tc.nlopt_search.fresh_episodes = 100;
+    TransferRun run(tc, task_k, 5);
+    const TransferResult res = run.run();
+    ASSERT_TRUE(res.search.has_value());
+    // tol: 10% of R_ref plus 1 (a few steps in the goal): the fresh re-evaluation has ~100-episode noise
+    const double tol = 0.1 * std::abs(r_ref) + 1.0;
+    std::printf("[nlopt] task %d: R_ref %.2f, search %.2f, fresh %.2f (tol %.2f, %d evaluations)\n", k, r_ref,
+                res.search->search_return, res.search->fresh_return, tol, res.search->evaluations);
+    EXPECT_GT(r_ref, 3.0) << "the pre-training did not learn task " << k;
+    EXPECT_GE(res.search->fresh_return, r_ref - tol);
+    EXPECT_FALSE(res.curve.empty());
+    for (int i = 0; i < static_cast<int>(res.search->best.size()); ++i) {
+      EXPECT_GE(res.search->best[i], run.box().lower[i]);
+      EXPECT_LE(res.search->best[i], run.box().upper[i]);
+    }
+  }
+}
+
+TEST(TransferSlow, TheHighLevelPolicyReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  const auto l = loadSkillLearner(p.embedding);
+  dynamics::PointMass four(pointMass("four-directions"));
+  const int k = 0;
+  const double r_ref = referenceReturn(*l, k, 100, 7 + k);
+  OneTask task_k(four, k);
+  TransferConfig tc = smallTransfer("embedding", p.embedding);
+  tc.env_steps = 8000;
+  tc.eval_period = 2000;
+  tc.eval_episodes = 30;
+  TransferRun run(tc, task_k, 5);
+  const TransferResult res = run.run([](const TransferCurvePoint& pt) {
+    std::printf("[high-level] steps %lld return %.2f\n", static_cast<long long>(pt.env_steps), pt.return_mean);
+  });
+  const double tol = 0.1 * std::abs(r_ref) + 1.0;
+  std::printf("[high-level] R_ref %.2f, final %.2f (tol %.2f)\n", r_ref, res.final_return, tol);
+  EXPECT_GE(res.final_return, r_ref - tol);
+}
+
+}  // namespace
+}  // namespace skillspace::agent

@@ -1,0 +1,141 @@
+// Tests of transfer (agent/transfer.h): frozen means frozen; on a new task equal to a pre-training task,
+// the NLopt search and the high-level policy reach the frozen policy's own return R_ref (within a stated
+// tolerance); checkpoints that do not fit the new task are refused naming why; the sequence task's flag is
+// dropped for the frozen policy and seen by the high-level one. One small embedding learner is pre-trained
+// once per test binary on the point-mass four-directions task set and saved in a temporary directory.
+#include "agent/transfer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "agent/checkpoint.h"
+#include "agent/learner_checkpoint.h"
+#include "dynamics/point_mass.h"
+#include "transfer_test_util.h"
+
+namespace skillspace::agent {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace test;
+
+// The fast tests need a skill policy, not a good one.
+constexpr int kPretrainSteps = 3000;
+
+
+TEST(Transfer, FrozenMeansFrozenTheSkillWeightsAreBitIdenticalAfterARun) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  const std::string file_before = readAll(p.embedding);
+  const auto before = loadSkillLearner(p.embedding);
+  dynamics::PointMass diag(pointMass("diagonal"));
+  TransferConfig tc = smallTransfer("embedding", p.embedding);
+  TransferRun run(tc, diag, 3);
+  const Eigen::VectorXf high_before = run.trainer()->learner().policyNet().params();
+  const TransferResult res = run.run();
+  EXPECT_EQ(res.curve.size(), 3u);
+  EXPECT_GE(res.curve.back().env_steps, 1000);
+  EXPECT_EQ(res.curve.front().env_steps, 0);
+  // the high-level policy learned, the skill did not
+  EXPECT_FALSE((high_before.array() == run.trainer()->learner().policyNet().params().array()).all());
+  const SkillLearner& after = *run.pretrained();
+  EXPECT_TRUE((before->policyNet().params().array() == after.policyNet().params().array()).all());
+  EXPECT_TRUE((before->embeddingNet().params().array() == after.embeddingNet().params().array()).all());
+  EXPECT_TRUE((before->inferenceNet().params().array() == after.inferenceNet().params().array()).all());
+  EXPECT_EQ(readAll(p.embedding), file_before);
+  // the policy the environment actually acts with is the checkpoint's
+  Rng rng(1);
+  (void)run.traceEpisode(rng);
+  TransferEnvironment probe(diag, FrozenSkill(*before), makeObservationMap({}, 4, 4), transferBox(*before, 3.0), 1);
+  EXPECT_TRUE((probe.skill().params().array() == before->policyNet().params().array()).all());
+}
+
+TEST(Transfer, ACheckpointThatDoesNotFitTheNewTaskIsRefusedNamingWhy) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  dynamics::PointMass four(pointMass("four-directions"));
+  OneTask short_obs(four, 0, 3);  // observation size 3 < the checkpoint's 4
+  auto message = [&](const TransferConfig& tc, const dynamics::Environment& env) -> std::string {
+    try {
+      TransferRun run(tc, env, 1);
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  const std::string obs = message(smallTransfer("embedding", p.embedding), short_obs);
+  EXPECT_NE(obs.find("observation size 3"), std::string::npos) << obs;
+  EXPECT_NE(obs.find("checkpoint's observation size 4"), std::string::npos) << obs;
+  const std::string variant = message(smallTransfer("no-kl", p.embedding), OneTask(four, 0));
+  EXPECT_NE(variant.find("variant no-kl"), std::string::npos) << variant;
+  EXPECT_NE(variant.find("has variant embedding"), std::string::npos) << variant;
+  TransferConfig bad_map = smallTransfer("embedding", p.embedding);
+  bad_map.skill_observation = {0, 1, 2};
+  const std::string map = message(bad_map, OneTask(four, 0));
+  EXPECT_NE(map.find("skill_observation has 3 entries"), std::string::npos) << map;
+  // a corrupt checkpoint: refused by the container
+  const fs::path bad = p.dir / "flipped.bin";
+  std::string image = readAll(p.embedding);
+  image[image.size() / 2] ^= 1;
+  std::ofstream(bad, std::ios::binary) << image;
+  EXPECT_THROW(TransferRun(smallTransfer("embedding", bad), OneTask(four, 0), 1), CheckpointError);
+}
+
+TEST(Transfer, TheSequenceFlagIsDroppedForTheFrozenPolicyAndSeenByTheHighLevelOne) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  dynamics::PointMass seq(pointMass("sequence"));
+  ASSERT_EQ(seq.spec().observation_size, 5);
+  TransferConfig tc = smallTransfer("embedding", p.embedding);
+  tc.hold_steps = 3;
+  TransferRun run(tc, seq, 2);
+  EXPECT_EQ(run.trainer()->learner().observationSize(), 5);  // f(z|x) sees the flag
+  EXPECT_EQ(run.pretrained()->observationSize(), 4);         // π_θ does not
+  EXPECT_EQ(run.trainer()->learner().actionSize(), 3);       // the action is z
+  EXPECT_DOUBLE_EQ(run.trainer()->config().retrace.gamma, std::pow(0.99, 3));
+  const ObservationMap m = makeObservationMap({}, 5, 4);
+  EXPECT_EQ(m.indices, (std::vector<int>{0, 1, 2, 3}));
+  Eigen::VectorXd x(5);
+  x << 1, 2, 3, 4, 1;
+  EXPECT_EQ(m.apply(x), Eigen::Vector4d(1, 2, 3, 4));
+  // an explicit map is checked
+  EXPECT_THROW(makeObservationMap({0, 1, 2, 9}, 5, 4), std::invalid_argument);
+  Rng rng(4);
+  const TransferTrace tr = run.traceEpisode(rng);
+  EXPECT_EQ(tr.observations.rows(), 5);
+  EXPECT_EQ(tr.z.rows(), 3);
+  EXPECT_EQ(tr.z.cols(), 30);  // one column per LOW-level step
+  for (int j = 0; j + 2 < 30; j += 3) {  // z held for 3 steps
+    EXPECT_EQ(tr.z.col(j), tr.z.col(j + 1));
+    EXPECT_EQ(tr.z.col(j), tr.z.col(j + 2));
+  }
+  for (int j = 0; j < tr.observations.cols(); ++j)
+    EXPECT_TRUE(tr.observations(4, j) == 0.0 || tr.observations(4, j) == 1.0);
+}
+
+TEST(Transfer, TaskIdAndFlatMethodsRun) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  dynamics::PointMass diag(pointMass("diagonal"));
+  const auto before = loadSkillLearner(p.task_id);
+  TransferRun tid(smallTransfer("task-id", p.task_id), diag, 1);
+  EXPECT_EQ(tid.trainer()->learner().actionSize(), 4);  // a continuous task vector in [0, 1]^4
+  EXPECT_EQ(tid.box().lower, Eigen::VectorXd::Zero(4));
+  EXPECT_EQ(tid.box().upper, Eigen::VectorXd::Ones(4));
+  const TransferResult r = tid.run();
+  EXPECT_EQ(r.curve.size(), 3u);
+  EXPECT_TRUE((before->policyNet().params().array() == tid.pretrained()->policyNet().params().array()).all());
+  TransferConfig fc = smallTransfer("flat", "");
+  TransferRun flat(fc, diag, 1);
+  EXPECT_EQ(flat.pretrained(), nullptr);
+  EXPECT_EQ(flat.trainer()->learner().actionSize(), 2);
+  const TransferResult f = flat.run();
+  EXPECT_EQ(f.curve.back().env_steps, flat.trainer()->envSteps());
+  EXPECT_GE(f.curve.back().env_steps, 1000);
+}
+
+}  // namespace
+}  // namespace skillspace::agent
