@@ -64,15 +64,23 @@ void tiledProduct(CMat&& c, const AMat& a, const BMat& b, bool accumulate) {
 
 template <typename Scalar>
 void Elu<Scalar>::forward(const Eigen::Ref<const Matrix>& z, Eigen::Ref<Matrix> a) {
-  // a = z if z > 0 else exp(z) − 1
-  a.array() = (z.array() > Scalar(0)).select(z.array(), z.array().exp() - Scalar(1));
+  // a = z if z > 0 else exp(z) − 1, written as max(z, 0) + (exp(min(z, 0)) − 1): the same values (exp(0) − 1 = 0
+  // exactly; NaN propagates), but vectorized. Eigen 3.4's select() is coefficient-wise and would call the scalar
+  // libm expf per element (with its slow underflow path for very negative z): over half of an update.
+  using Array = Eigen::Array<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Max = Eigen::internal::scalar_max_op<Scalar, Scalar, Eigen::PropagateNaN>;
+  using Min = Eigen::internal::scalar_min_op<Scalar, Scalar, Eigen::PropagateNaN>;
+  const auto zero = Array::Zero(z.rows(), z.cols());
+  a.array() = z.array().binaryExpr(zero, Max()) + (z.array().binaryExpr(zero, Min()).exp() - Scalar(1));
 }
 
 template <typename Scalar>
 void Elu<Scalar>::backward(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& grad_a,
                            Eigen::Ref<Matrix> grad_z) {
-  // ∂L/∂z = ∂L/∂a ⊙ (1 if a > 0 else a + 1)
-  grad_z.array() = (a.array() > Scalar(0)).select(grad_a.array(), grad_a.array() * (a.array() + Scalar(1)));
+  // ∂L/∂z = ∂L/∂a ⊙ (1 if a > 0 else a + 1) = ∂L/∂a ⊙ (min(a, 0) + 1): the same values, vectorized (see forward)
+  using Array = Eigen::Array<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Min = Eigen::internal::scalar_min_op<Scalar, Scalar, Eigen::PropagateNaN>;
+  grad_z.array() = grad_a.array() * (a.array().binaryExpr(Array::Zero(a.rows(), a.cols()), Min()) + Scalar(1));
 }
 
 template <typename Scalar>
