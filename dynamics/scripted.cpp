@@ -1,0 +1,244 @@
+// Scripted solvers: NLopt IK + gravity-compensated PD (issue 6; section 6.2). See scripted.h.
+#include "dynamics/scripted.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <nlopt.hpp>
+
+namespace skillspace::dynamics {
+
+using SimTK::Rotation;
+using SimTK::Vec3;
+
+void IkOptions::validate() const {
+  if (!(axis_weight >= 0)) throw std::invalid_argument("ik.axis_weight must be >= 0");
+  if (!(regularization >= 0)) throw std::invalid_argument("ik.regularization must be >= 0");
+  if (!(position_tolerance > 0)) throw std::invalid_argument("ik.position_tolerance must be > 0");
+  if (max_evaluations < 1) throw std::invalid_argument("ik.max_evaluations must be >= 1");
+}
+
+namespace {
+
+struct IkProblem {
+  const ManipulationScene* env;
+  Vec3 target;
+  Vec3 a_H;                       // the hand axis that points down in the home pose
+  Vec3 a_star{0, 0, -1};
+  double w_a, lambda;
+  std::array<double, kArmDofs> seed, q;
+  int evaluations = 0;
+
+  double evaluate(const std::vector<double>& x, Vec3* p_out = nullptr, double* axis_out = nullptr) {
+    for (int j = 0; j < kArmJoints; ++j) q[j] = x[j];
+    Vec3 p;
+    Rotation R;
+    env->calcForwardKinematics(q, &p, &R);
+    ++evaluations;
+    const double axis_err = (R * a_H - a_star).norm();
+    double reg = 0;
+    for (int j = 0; j < kArmJoints; ++j) reg += (x[j] - seed[j]) * (x[j] - seed[j]);
+    if (p_out) *p_out = p;
+    if (axis_out) *axis_out = axis_err;
+    // f = |p − p*|² + w_a |R a_H − a*|² + λ |q − q_seed|²
+    return (p - target).normSqr() + w_a * axis_err * axis_err + lambda * reg;
+  }
+};
+
+double evaluateIk(unsigned, const double* x, double*, void* data) {
+  auto* pb = static_cast<IkProblem*>(data);
+  return pb->evaluate(std::vector<double>(x, x + kArmJoints));
+}
+
+}  // namespace
+
+IkResult solveEndEffectorIk(const ManipulationScene& env, const Vec3& p_target, const std::array<double, kArmDofs>& q_seed,
+                            const IkOptions& options) {
+  options.validate();
+  const ArmModel& arm = env.getArm();
+  IkProblem pb{&env, p_target, Vec3(0), Vec3(0, 0, -1), options.hand_down ? options.axis_weight : 0.0,
+               options.regularization, q_seed, q_seed};
+  Rotation R_home;
+  env.calcForwardKinematics(getHomePose(), nullptr, &R_home);
+  pb.a_H = ~R_home * Vec3(0, 0, -1);
+
+  std::vector<double> lo(kArmJoints), hi(kArmJoints), x(kArmJoints);
+  for (int j = 0; j < kArmJoints; ++j) {
+    // 2° inside the limits, so the stops never act at the solution.
+    const double margin = 2.0 * M_PI / 180.0;
+    lo[j] = arm.q_low[j] + margin, hi[j] = arm.q_high[j] - margin;
+    x[j] = std::clamp(q_seed[j], lo[j], hi[j]);
+  }
+  IkResult best;
+  double best_f = HUGE_VAL;
+  // Two tolerances: first a full solve; if the residual is still large (a poor seed), restart from the
+  // home pose once.
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    nlopt::opt opt(nlopt::LN_BOBYQA, kArmJoints);
+    opt.set_lower_bounds(lo);
+    opt.set_upper_bounds(hi);
+    opt.set_min_objective(evaluateIk, &pb);
+    opt.set_xtol_abs(1e-7);
+    opt.set_ftol_abs(1e-12);
+    opt.set_maxeval(options.max_evaluations);
+    opt.set_initial_step(0.1);
+    double f = 0;
+    try {
+      opt.optimize(x, f);
+    } catch (const nlopt::roundoff_limited&) {
+      // the best point so far is in x
+    }
+    Vec3 p;
+    double axis_err = 0;
+    f = pb.evaluate(x, &p, &axis_err);
+    if (f < best_f) {
+      best_f = f;
+      best.q = q_seed;
+      for (int j = 0; j < kArmJoints; ++j) best.q[j] = x[j];
+      best.position_error = (p - p_target).norm();
+      best.axis_error = axis_err;
+    }
+    if (best.position_error <= options.position_tolerance) break;
+    const auto home = getHomePose();
+    for (int j = 0; j < kArmJoints; ++j) x[j] = std::clamp(home[j], lo[j], hi[j]);
+  }
+  best.evaluations = pb.evaluations;
+  best.converged = best.position_error <= options.position_tolerance;
+  return best;
+}
+
+Eigen::VectorXd calcPdTorques(const ManipulationScene& env, const std::array<double, kArmDofs>& q_desired,
+                              const std::array<double, kArmDofs>& u_desired, double finger_torque,
+                              const PdGains& gains) {
+  const Eigen::VectorXd o = env.observe();
+  const auto tau_g = env.calcGravityCompensation();
+  const SimTK::State& s = env.getState();
+  const auto& matter = env.getSystem().getMatterSubsystem();
+  const ArmModel& arm = env.getArm();
+  // q̈* = K_p (q_d − q) + K_d (q̇_d − q̇);  τ = τ_g + M(q) q̈*   (arm joints; fingers' q̈* = 0)
+  SimTK::Vector a(s.getNU(), 0.0), Ma;
+  for (int j = 0; j < kArmJoints; ++j)
+    arm.joints[j].updOneFromUPartition(s, 0, a) =
+        gains.kp[j] * (q_desired[j] - o[kObsArmQ + j]) + gains.kd[j] * (u_desired[j] - o[kObsArmU + j]);
+  env.getSystem().realize(s, SimTK::Stage::Position);
+  matter.multiplyByM(s, a, Ma);
+  Eigen::VectorXd tau(kArmDofs);
+  for (int j = 0; j < kArmJoints; ++j) tau[j] = tau_g[j] + arm.joints[j].getOneFromUPartition(s, 0, Ma);
+  for (int f = 0; f < kFingerJoints; ++f) tau[kArmJoints + f] = finger_torque;
+  const auto& lim = env.getConfig().arm.torque_limits;
+  for (int j = 0; j < kArmDofs; ++j) tau[j] = std::clamp(tau[j], -lim[j], lim[j]);
+  return tau;
+}
+
+ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>& script, const IkOptions& ik,
+                       const PdGains& gains) {
+  ScriptResult r;
+  const double dt = env.getConfig().control_period;
+  Eigen::VectorXd o = env.observe();
+  std::array<double, kArmDofs> q0{};
+  for (int j = 0; j < kArmJoints; ++j) q0[j] = o[kObsArmQ + j];
+  for (int f = 0; f < kFingerJoints; ++f) q0[kArmJoints + f] = o[kObsFingerQ + f];
+  const double z0 = o[kObsBlockPosition + 2];
+  const auto record = [&](const Eigen::VectorXd& obs) {
+    r.block_path.push_back(obs.segment<3>(kObsBlockPosition));
+    r.end_effector_path.push_back(obs.segment<3>(kObsEndEffector));
+    r.max_block_rise = std::max(r.max_block_rise, obs[kObsBlockPosition + 2] - z0);
+  };
+  record(o);
+  Vec3 p0 = env.getEndEffectorPosition();
+  for (const ScriptSegment& seg : script) {
+    const int n = std::max(1, static_cast<int>(std::lround(seg.duration / dt)));
+    for (int k = 1; k <= n; ++k) {
+      // Straight end-effector line with a smoothstep profile: p*(τ) = p0 + s(τ)(p1 − p0), s = 3τ² − 2τ³;
+      // q_d = IK(p*) warm-started at the previous q_d, q̇_d = (q_d − q_d,prev)/Δt.
+      const double t = static_cast<double>(k) / n;
+      const double s = t * t * (3 - 2 * t);
+      const Vec3 p_star = p0 + s * (seg.p_GE - p0);
+      const IkResult sol = solveEndEffectorIk(env, p_star, q0, ik);
+      r.max_ik_error = std::max(r.max_ik_error, sol.position_error);
+      std::array<double, kArmDofs> ud{};
+      for (int j = 0; j < kArmJoints; ++j) ud[j] = (sol.q[j] - q0[j]) / dt;
+      q0 = sol.q;
+      const StepResult step = env.step(calcPdTorques(env, sol.q, ud, seg.finger_torque, gains));
+      ++r.steps;
+      record(step.observation);
+      const Eigen::Vector3d e = step.observation.segment<3>(kObsEndEffector);
+      r.max_tracking_error = std::max(r.max_tracking_error, (e - Eigen::Vector3d(p_star[0], p_star[1], p_star[2])).norm());
+      if (step.truncated) {  // the horizon or a numerical failure
+        r.truncated = true;
+        break;
+      }
+    }
+    if (r.truncated) break;
+    p0 = seg.p_GE;
+  }
+  o = env.observe();
+  const Eigen::Vector3d b = o.segment<3>(kObsBlockPosition), g = o.segment<3>(kObsGoal);
+  const SceneTask& task = env.getTask(env.task());
+  const bool planar = task.reward != "rail-push" && task.scene != "table-push";
+  r.final_goal_distance = planar ? (b - g).head<2>().norm() : (b - g).norm();
+  r.final_block_rise = b[2] - z0;
+  return r;
+}
+
+std::vector<ScriptSegment> makePushScript(const ManipulationScene& env) {
+  const Eigen::VectorXd o = env.observe();
+  const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
+  const Vec3 g(o[kObsGoal], o[kObsGoal + 1], b[2]);
+  const double h = env.getConfig().block_half;
+  Vec3 d = g - b;
+  d[2] = 0;
+  const double dist = d.norm();
+  d = dist > 1e-9 ? d / dist : Vec3(1, 0, 0);
+  const double z_work = b[2] + 0.01;      // the hand's end effector just above the block's centre
+  const double standoff = h + 0.05;       // behind the block's rear face
+  const double contact = h + 0.015;       // the fingers' reach in front of the end effector
+  const Vec3 behind = b - d * standoff;
+  return {
+      {behind + Vec3(0, 0, 0.12), 1.5, 0.5},            // above, behind the block, fingers closed
+      {Vec3(behind[0], behind[1], z_work), 1.0, 0.5},   // lower
+      {g - d * contact + Vec3(0, 0, z_work - g[2]), std::max(1.0, 20.0 * dist), 0.5},  // push (~5 cm/s)
+      {g - d * (contact + 0.03) + Vec3(0, 0, z_work - g[2] + 0.1), 1.0, 0.5},         // retreat
+  };
+}
+
+std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double hold_s) {
+  const Eigen::VectorXd o = env.observe();
+  const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
+  const double lift = env.getConfig().lift_height + 0.05;
+  return {
+      {b + Vec3(0, 0, 0.15), 1.5, -0.3},        // above the block, fingers open
+      {b + Vec3(0, 0, 0.0), 1.5, -0.3},         // descend around it
+      {b + Vec3(0, 0, 0.0), 1.0, 0.8},          // close
+      {b + Vec3(0, 0, lift), 2.0, 0.8},         // lift
+      {b + Vec3(0, 0, lift), hold_s, 0.8},      // hold
+  };
+}
+
+}  // namespace skillspace::dynamics
+
+namespace skillspace::dynamics {
+
+ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes, const IkOptions& ik, const PdGains& gains) {
+  ScriptResult total;
+  const double accept = 0.5 * env.getConfig().goal_radius;
+  for (int k = 0; k < max_pushes; ++k) {
+    // Closed loop at the level of pushes: re-plan from where the block is now.
+    const ScriptResult r = runScript(env, makePushScript(env), ik, gains);
+    total.block_path.insert(total.block_path.end(), r.block_path.begin(), r.block_path.end());
+    total.end_effector_path.insert(total.end_effector_path.end(), r.end_effector_path.begin(), r.end_effector_path.end());
+    total.max_ik_error = std::max(total.max_ik_error, r.max_ik_error);
+    total.max_tracking_error = std::max(total.max_tracking_error, r.max_tracking_error);
+    total.max_block_rise = std::max(total.max_block_rise, r.max_block_rise);
+    total.final_goal_distance = r.final_goal_distance;
+    total.final_block_rise = r.final_block_rise;
+    total.steps += r.steps;
+    total.truncated = r.truncated;
+    ++total.pushes;
+    if (r.final_goal_distance <= accept || r.truncated) break;
+  }
+  return total;
+}
+
+}  // namespace skillspace::dynamics

@@ -1,0 +1,88 @@
+// Scripted solvers (dynamics/scripted.h; issue 6): NLopt IK reaches a reachable target, the scripted push
+// ends inside the goal region, the scripted lift raises the block above the lift threshold, and a grasped
+// block slips < 5 mm in 2 s.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dynamics/scripted.h"
+
+namespace skillspace::dynamics {
+namespace {
+
+SceneConfig makeConfig(const std::string& scene) {
+  SceneConfig c;
+  c.task_set = scene;
+  c.horizon = 100000;  // the scripts run longer than an RL episode
+  return c;
+}
+
+TEST(ScriptedIk, ReachesAReachableTargetWithinTolerance) {
+  ManipulationScene env(makeConfig("lift"));
+  env.resetTo(0, getHomePose(), SimTK::Transform(SimTK::Vec3(0.5, 0.3, 0.025)));
+  // A target known to be reachable: the forward kinematics of another pose.
+  const std::array<double, kArmDofs> q_true = {0.4, 0.7, 1.6, 0.2, 0.9, -0.3, 0, 0, 0};
+  SimTK::Vec3 p_target;
+  env.calcForwardKinematics(q_true, &p_target, nullptr);
+  IkOptions o;
+  o.hand_down = false;
+  const IkResult r = solveEndEffectorIk(env, p_target, getHomePose(), o);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LE(r.position_error, 1e-3) << "evaluations " << r.evaluations;
+  SimTK::Vec3 p;
+  env.calcForwardKinematics(r.q, &p, nullptr);
+  EXPECT_NEAR((p - p_target).norm(), r.position_error, 1e-12);
+  for (int j = 0; j < kArmJoints; ++j) {
+    EXPECT_GE(r.q[j], env.getArm().q_low[j]);
+    EXPECT_LE(r.q[j], env.getArm().q_high[j]);
+  }
+  // With the hand pointing down, a point above the table centre.
+  const IkResult down = solveEndEffectorIk(env, SimTK::Vec3(0.45, 0.1, 0.1), getHomePose());
+  EXPECT_LE(down.position_error, 1e-3);
+  EXPECT_LE(down.axis_error, 0.05);
+}
+
+TEST(ScriptedPush, EndsInsideTheGoalRegionFromFourSidesOfTheRing) {
+  ManipulationScene env(makeConfig("push-to-goal"));
+  const auto& c = env.getConfig();
+  for (double deg : {0.0, 90.0, 180.0, 270.0}) {
+    const double a = deg * M_PI / 180.0;
+    env.resetTo(0, getHomePose(),
+                SimTK::Transform(SimTK::Vec3(c.centre_x + c.ring_radius * std::cos(a),
+                                             c.centre_y + c.ring_radius * std::sin(a), c.block_half)));
+    const ScriptResult r = runScriptedPush(env);
+    RecordProperty("final_goal_distance_" + std::to_string(static_cast<int>(deg)), std::to_string(r.final_goal_distance));
+    EXPECT_FALSE(r.truncated);
+    EXPECT_EQ(env.counters().simulation_errors, 0);
+    EXPECT_LE(r.final_goal_distance, c.goal_radius) << "start angle " << deg << "°, pushes " << r.pushes;
+    EXPECT_GT(env.calcReward(0, env.observe()), 1.0);  // the goal indicator is on
+  }
+}
+
+TEST(ScriptedLift, RaisesTheBlockAboveTheLiftThresholdAndTheGraspSlipsLessThan5mmIn2s) {
+  ManipulationScene env(makeConfig("lift"));
+  const auto& c = env.getConfig();
+  env.resetTo(0, getHomePose(), SimTK::Transform(env.getTask(0).start));
+  const ScriptResult r = runScript(env, makeLiftScript(env, 0.5));
+  EXPECT_FALSE(r.truncated);
+  EXPECT_GE(r.final_block_rise, c.lift_height) << "max rise " << r.max_block_rise;
+  EXPECT_GE(env.calcReward(0, env.observe()), 2.0);  // min(h/h_lift, 1) + 1[h ≥ h_lift]
+
+  // Grasp slip: the block's position in the hand frame over 2 s of holding still.
+  const auto calcBlockInHand = [&] {
+    const SimTK::Transform X_GH = env.getArm().hand.getBodyTransform(env.getState());
+    return ~X_GH * env.getBlockTransform().p();
+  };
+  const SimTK::Vec3 p_HK0 = calcBlockInHand();
+  const SimTK::Vec3 p_hold = env.getEndEffectorPosition();
+  const ScriptResult hold = runScript(env, {{p_hold, 2.0, makeLiftScript(env).back().finger_torque}});
+  EXPECT_FALSE(hold.truncated);
+  const double slip = (calcBlockInHand() - p_HK0).norm();
+  RecordProperty("grasp_slip_m", std::to_string(slip));
+  std::printf("grasp slip over 2 s: %.3f mm; block rise %.3f m\n", 1e3 * slip, hold.final_block_rise + r.final_block_rise);
+  EXPECT_LT(slip, 0.005);
+  EXPECT_GE(env.observe()[kObsBlockPosition + 2] - c.block_half, c.lift_height);
+}
+
+}  // namespace
+}  // namespace skillspace::dynamics
