@@ -61,7 +61,8 @@ IkResult solveEndEffectorIk(const ManipulationScene& env, const Vec3& p_target, 
                options.regularization, q_seed, q_seed};
   Rotation R_home;
   env.calcForwardKinematics(getHomePose(), nullptr, &R_home);
-  pb.a_H = ~R_home * Vec3(0, 0, -1);
+  // a_H = R_homeᵀ (0, 0, −1): minus the third row of R_home
+  pb.a_H = Vec3(-R_home[2][0], -R_home[2][1], -R_home[2][2]);
 
   std::vector<double> lo(kArmJoints), hi(kArmJoints), x(kArmJoints);
   for (int j = 0; j < kArmJoints; ++j) {
