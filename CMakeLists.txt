@@ -28,6 +28,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
+add_compile_definitions(EIGEN_STACK_ALLOCATION_LIMIT=1048576)  # GEMM panels on the stack up to 1 MB (agent/mlp.cpp)
 # -Wno-maybe-uninitialized: GCC 12 reports spurious ones inside Eigen's AVX-512 reductions.
 set(SKILLSPACE_COMPILE_OPTIONS -Wall -Wextra -Wno-deprecated-declarations -Wno-maybe-uninitialized)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <vector>
 
@@ -17,6 +18,13 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 double us(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::micro>(b - a).count(); }
+// CPU time of the calling thread (µs): on a shared, loaded machine the wall time of a multi-ms update includes
+// preemptions; the thread's CPU time does not.
+double threadCpuUs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
 }  // namespace
 
 void benchLearner(bool csv, std::ostream& out, int updates) {
@@ -54,9 +62,10 @@ void benchLearner(bool csv, std::ostream& out, int updates) {
         }
         ReplayBatch batch;
         UpdateNoise<float> noise;
-        std::vector<double> full, critic, actor, inference;
+        std::vector<double> full, full_cpu, critic, actor, inference;
         for (int i = 0; i < updates + 20; ++i) {
           replay.sample(32, N, 3, rng, batch);
+          const double c0 = threadCpuUs();
           const auto t0 = Clock::now();
           learner.drawNoise(batch, noise);
           UpdateStats s;
@@ -69,8 +78,10 @@ void benchLearner(bool csv, std::ostream& out, int updates) {
           const auto t4 = Clock::now();
           learner.applyGradients();
           const auto t5 = Clock::now();
+          const double c5 = threadCpuUs();
           if (i < 20) continue;  // warm-up
           full.push_back(us(t0, t5));
+          full_cpu.push_back(c5 - c0);
           critic.push_back(us(t1, t2));
           actor.push_back(us(t2, t3));
           inference.push_back(us(t3, t4));
@@ -88,6 +99,7 @@ void benchLearner(bool csv, std::ostream& out, int updates) {
           }
         };
         row("full_update", f, flops / (f * 1e3));
+        if (!csv) row("full_cpu", median(full_cpu), flops / (median(full_cpu) * 1e3));
         row("critic", median(critic), 0);
         row("actor", median(actor), 0);
         row("inference", median(inference), 0);

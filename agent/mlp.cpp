@@ -25,7 +25,9 @@ namespace {
 // Eigen's GEMM packs panels of op(A) (kc × mc) and op(B) (kc × nc) into buffers that live on the stack up
 // to EIGEN_STACK_ALLOCATION_LIMIT (128 KB) and on the heap above it. Splitting the product into tiles whose
 // panels stay below that keeps forward/backward allocation-free at any layer width and batch size.
-constexpr Eigen::Index kPanelBudgetBytes = 96 * 1024;
+// The budget follows the limit (¾ of it; 96 KB at Eigen's default 128 KB), so raising the limit project-wide
+// (CMakeLists.txt) gives larger tiles, i.e. fewer and more efficient GEMM calls.
+constexpr Eigen::Index kPanelBudgetBytes = Eigen::Index(EIGEN_STACK_ALLOCATION_LIMIT) / 4 * 3;
 constexpr Eigen::Index kMaxDepthTile = 256;
 
 // C = op(A) op(B) (or C += ... when accumulate), op = transpose when kTransA / kTransB.
@@ -150,9 +152,9 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::forward(const Eigen::Ref<const
   for (int l = 0; l < layerCount(); ++l) {
     auto h_in = activations_[l].leftCols(n);
     auto h_out = activations_[l + 1].leftCols(n);
-    // h_{l+1} = W_l h_l + b_l
-    tiledProduct<false, false>(h_out, weights(l), h_in, false);
-    h_out.colwise() += bias(l);
+    // h_{l+1} = W_l h_l + b_l  (b_l broadcast first, the product accumulated onto it: one pass less)
+    h_out.colwise() = bias(l);
+    tiledProduct<false, false>(h_out, weights(l), h_in, true);
     // h_{l+1} = elu(h_{l+1}) on the hidden layers
     if (l + 1 < layerCount()) Elu<Scalar>::forward(h_out, h_out);
   }
