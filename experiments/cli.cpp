@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "dynamics/render.h"
 #include "experiments/bench.h"
 #include "experiments/config_io.h"
 #include "experiments/study.h"
@@ -196,6 +197,11 @@ int runCli(int argc, char** argv) {
   bench->add_flag("--csv", bench_options.csv, "CSV output");
   bench->add_option("--repeats", bench_options.repeats, "Repeated measurements (median reported)")->check(CLI::Range(1, 1000));
 
+  std::string render_scene, render_out;
+  auto* render = app.add_subcommand("render", "Draw a manipulation scene (top and side views) to a PNG, headless (gnuplot)");
+  render->add_option("scene", render_scene, "Scene name (e.g. push-to-goal; an unknown name lists them)")->required();
+  render->add_option("--out", render_out, "Output PNG file")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -210,6 +216,15 @@ int runCli(int argc, char** argv) {
       return 0;
     }
     if (*report) return doReport(report_dir);
+    if (*render) {
+      try {
+        dynamics::renderScene(render_scene, render_out);
+      } catch (const dynamics::RenderError& e) {
+        throw ConfigError(e.what());
+      }
+      std::cout << render_out << "\n";
+      return 0;
+    }
     if (*bench) {
       if (bench_name.empty())
         for (const auto& n : benchNames()) runBench(n, bench_options, std::cout);

@@ -273,7 +273,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       std::vector<double> x;
       for (const auto& [s, n] : distinct[v]) x.push_back(n);
       const auto a = analysis::aggregate(x);
-      md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z|t) (fraction ≥ "
+      md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
          << c.coverage_min_fraction << ") | " << v << " | " << (v == "bernoulli" ? "4 of 4" : v == "gaussian" ? "2 of 4" : "–")
          << " | " << fmtCi(a, 2) << " | " << a.n << " |\n";
     }
@@ -294,7 +294,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       for (const auto& [s, l] : last)
         if (l.second.count(j)) x.push_back(l.second.at(j));
       const auto a = analysis::aggregate(x);
-      md << "| final KL(p(z|t1) ‖ p(z|t" << j + 1 << ")) | embedding | " << (j == 2 ? "≈ 0 (identical tasks)" : "large")
+      md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | " << (j == 2 ? "≈ 0 (identical tasks)" : "large")
          << " | " << fmtCi(a) << " | " << a.n << " |\n";
     }
   }
@@ -312,7 +312,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       std::vector<double> x;
       for (const auto& [s, a] : acc[v]) x.push_back(a.first / a.second);
       const auto a = analysis::aggregate(x);
-      md << "| mean inference error |E_q[z|a,s^H] − z| over steps and rollouts | " << v << " | "
+      md << "| mean inference error \\|E_q[z\\|a,s^H] − z\\| over steps and rollouts | " << v << " | "
          << (v == "regularized" ? "lower" : "higher (constant residual)") << " | " << fmtCi(a) << " | " << a.n << " |\n";
     }
   }
@@ -331,15 +331,21 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   const int xcol = 5 + c.learner.embedding.z_size + 2, ycol = xcol + 1;
   for (const auto& v : c.variants) {
     std::ostringstream g;
-    g << goals.str() << "set size ratio -1\nset key off\nset title '" << name() << ", " << v
-      << ": rollouts with z ~ p(z|t) (seed " << 0 << "); green: goal regions'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n"
-      << "plot 'trajectories.csv' skip 1 using (strcol(2) eq '" << v << "' && $3 == " << c.seeds.front() << " ? $" << xcol
-      << " : 1/0):" << ycol << ":5 with lines lc variable lw 1\n";
+    // One line per rollout (a plot per rollout index, so consecutive rollouts are not joined).
+    const int rollouts = c.eval_rollouts * dynamics::PointMass(c.env).spec().task_count;
+    const double w = c.env.arena_half_width;
+    g << goals.str() << "set size ratio -1\nset key off\nset termoption noenhanced\n"
+      << "set xrange [" << -w << ":" << w << "]\nset yrange [" << -w << ":" << w << "]\n"
+      << "set title '" << name() << ", " << v << ": " << c.eval_rollouts
+      << " rollouts per task with z ~ p(z|t), seed " << c.seeds.front() << "; green: goal regions'\n"
+      << "set xlabel 'x (m)'\nset ylabel 'y (m)'\n"
+      << "plot for [r=0:" << rollouts - 1 << "] 'trajectories.csv' skip 1 using (strcol(2) eq '" << v << "' && $3 == "
+      << c.seeds.front() << " && $5 == r ? $" << xcol << " : 1/0):" << ycol << " with lines lc r+1 lw 1\n";
     for (const auto& f : reports::renderFigure(dir, "trajectories_" + v, g.str())) written.push_back(f);
   }
   {
     std::ostringstream g;
-    g << "set key top left\nset title '" << name() << ": evaluation return (mean over seeds and tasks)'\n"
+    g << "set key top left\nset termoption noenhanced\nset title '" << name() << ": evaluation return (mean over seeds and tasks)'\n"
       << "set xlabel 'environment steps'\nset ylabel 'return'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
       g << (i ? ", " : "") << "'returns.csv' skip 1 using 4:(strcol(2) eq '" << c.variants[i] << "' ? $6 : 1/0) smooth unique with linespoints title '"
@@ -349,7 +355,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   }
   if (name() == "duplicate-tasks") {
     std::ostringstream g;
-    g << "set key top right\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
+    g << "set key top right\nset termoption noenhanced\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
       << "set xlabel 'learner updates'\nset ylabel 'KL'\nplot ";
     for (int j = 1; j < 4; ++j)
       g << (j > 1 ? ", " : "") << "'kl.csv' skip 1 using 4:($5 == 0 && $6 == " << j << " ? $7 + 1e-6 : 1/0) smooth unique with lines lw 2 title 'KL(t1||t"
@@ -359,7 +365,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   }
   if (name() == "two-goal") {
     std::ostringstream g;
-    g << "set key top right\nset title 'inference error along an episode (mean over rollouts and seeds)'\n"
+    g << "set key top right\nset termoption noenhanced\nset title 'inference error along an episode (mean over rollouts and seeds)'\n"
       << "set xlabel 'step'\nset ylabel '|E_q[z|a,s^H] - z|'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
       g << (i ? ", " : "") << "'inference_error.csv' skip 1 using 6:(strcol(2) eq '" << c.variants[i] << "' ? $7 : 1/0) smooth unique with lines lw 2 title '"

@@ -3,6 +3,7 @@
 
 #include "experiments/didactic.h"
 #include "experiments/pointmass_random.h"
+#include "experiments/pointmass_transfer.h"
 #include "experiments/suite.h"
 #include "experiments/study.h"
 
@@ -21,6 +22,7 @@ const std::vector<StudyInfo>& studyRegistry() {
     add(makePointMassRandomStudy);
     for (const char* name : {"multigoal", "duplicate-tasks", "two-goal"})
       add([name] { return makeDidacticStudy(name); });
+    add(makePointMassTransferStudy);
     return r;
   }();
   return registry;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sys/wait.h>
 
 #include "reports/atomic_file.h"
@@ -163,4 +164,27 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
     EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before) << study;
     fs::remove_all(d);
   }
+}
+
+TEST(Studies, PointMassTransferRunsAtATinyBudgetWithTheDocumentedColumns) {
+  const fs::path d = tempDir("study_transfer");
+  const Result r = runSkillspace(
+      "run pointmass-transfer --out " + d.string() +
+      " --seeds 0 --quiet --set pretrain_steps=300 --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200"
+      " --set transfer.eval_period=100 --set transfer.eval_episodes=1 --set transfer.learner.trainer.warmup_steps=50"
+      " --set transfer.nlopt_search.budget_episodes=4 --set transfer.nlopt_search.episodes_per_candidate=1"
+      " --set transfer.nlopt_search.fresh_episodes=1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto t = skillspace::reports::readCsv(d / "transfer.csv");
+  EXPECT_EQ(t.header, (std::vector<std::string>{"study", "task", "method", "seed", "env_steps", "return_mean"}));
+  std::set<std::string> methods;
+  for (const auto& row : t.rows) methods.insert(row[2]);
+  EXPECT_EQ(methods, (std::set<std::string>{"embedding", "no-kl", "task-id", "flat", "nlopt-search"}));
+  EXPECT_FALSE(skillspace::reports::readCsv(d / "nlopt_search.csv").rows.empty());
+  EXPECT_FALSE(skillspace::reports::readCsv(d / "z_trace.csv").rows.empty());
+  const std::string before = skillspace::reports::readFile(d / "summary.md");
+  fs::remove(d / "summary.md");
+  ASSERT_EQ(runSkillspace("report " + d.string()).code, 0);
+  EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before);
+  fs::remove_all(d);
 }

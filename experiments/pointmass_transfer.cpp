@@ -1,0 +1,213 @@
+#include "experiments/pointmass_transfer.h"
+
+#include <cmath>
+#include <map>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+#include "agent/learner_checkpoint.h"
+#include "agent/trainer.h"
+#include "analysis/aggregate.h"
+#include "reports/atomic_file.h"
+#include "reports/csv.h"
+#include "reports/figures.h"
+#include "reports/progress.h"
+
+namespace skillspace::experiments {
+
+void PointMassTransferConfig::validate() const {
+  if (seeds.empty()) throw std::invalid_argument("seeds must hold at least one seed, got []");
+  if (tasks.empty() || methods.empty()) throw std::invalid_argument("tasks and methods must not be empty");
+  agent::LearnerConfig p = pretrain;
+  p.validate();
+}
+
+namespace {
+
+// The pre-training variant a transfer method needs ("" for flat).
+std::string pretrainVariant(const std::string& method) {
+  if (method == "embedding" || method == "nlopt-search") return "embedding";
+  if (method == "no-kl") return "no-kl";
+  if (method == "task-id") return "task-id";
+  return "";
+}
+
+class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> {
+ public:
+  std::string name() const override { return "pointmass-transfer"; }
+  std::string description() const override {
+    return "section 5 on the point mass: pre-train on four directions, transfer to a diagonal goal and a goal sequence";
+  }
+
+  void run(RunContext& ctx) override {
+    const auto& c = config_;
+    std::set<std::string> variants;
+    for (const auto& m : c.methods)
+      if (!pretrainVariant(m).empty()) variants.insert(pretrainVariant(m));
+    const std::int64_t total =
+        std::int64_t(ctx.seeds.size()) * (std::int64_t(variants.size()) * c.pretrain_steps +
+                                          std::int64_t(c.tasks.size() * c.methods.size()) * c.transfer.env_steps);
+    reports::Progress progress(name(), total, ctx.quiet, *ctx.log);
+    std::int64_t base = 0;
+    std::filesystem::create_directories(ctx.dir / "checkpoints");
+
+    reports::CsvWriter curves(ctx.dir / "transfer.csv", {"study", "task", "method", "seed", "env_steps", "return_mean"});
+    reports::CsvWriter pre(ctx.dir / "pretrain.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean"});
+    std::vector<std::string> zh = {"study", "task", "method", "seed", "step"};
+    for (int k = 0; k < 4; ++k) zh.push_back("z" + std::to_string(k));  // z (d ≤ 4) or task vector (T = 4)
+    for (const char* h : {"x", "y", "reward"}) zh.push_back(h);
+    reports::CsvWriter ztrace(ctx.dir / "z_trace.csv", zh);
+    std::vector<std::string> nh = {"study", "task", "seed", "evaluations", "episodes", "search_return", "fresh_return"};
+    for (int k = 0; k < c.pretrain.embedding.z_size; ++k) nh.push_back("z" + std::to_string(k));
+    reports::CsvWriter nlopt(ctx.dir / "nlopt_search.csv", nh);
+
+    for (int seed : ctx.seeds) {
+      // Pre-training on four-directions, one learner per variant the methods need.
+      std::map<std::string, std::unique_ptr<agent::SkillLearner>> pretrained;
+      dynamics::PointMassConfig pre_env_config = c.env;
+      pre_env_config.task_set = "four-directions";
+      for (const auto& variant : variants) {
+        dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
+        agent::LearnerConfig lc = c.pretrain;
+        lc.variant = variant;
+        agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
+        trainer.train(env, c.pretrain_steps, {}, [&](std::int64_t s, std::int64_t) { progress.set(base + s); });
+        Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
+        for (int task = 0; task < env.spec().task_count; ++task) {
+          double r = 0;
+          for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
+          pre.row({name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
+        }
+        const auto path = ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
+        agent::saveTrainerCheckpoint(trainer, path, false);
+        ctx.outputs.push_back("checkpoints/" + path.filename().string());
+        pretrained[variant] = agent::loadSkillLearner(path);
+        base += c.pretrain_steps;
+      }
+      // Transfer.
+      for (const auto& task : c.tasks) {
+        dynamics::PointMassConfig env_config = c.env;
+        env_config.task_set = task;
+        dynamics::PointMass new_task(env_config);
+        for (const auto& method : c.methods) {
+          agent::TransferConfig tc = c.transfer;
+          tc.method = method;
+          const std::string variant = pretrainVariant(method);
+          std::unique_ptr<agent::TransferRun> run;
+          if (variant.empty()) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
+          else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained.at(variant), static_cast<std::uint64_t>(seed));
+          const auto result = run->run(
+              [&](const agent::TransferCurvePoint& p) {
+                curves.row({name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
+              },
+              [&](std::int64_t s, std::int64_t) { progress.set(base + std::min<std::int64_t>(s, tc.env_steps)); });
+          if (result.search) {
+            std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
+                                                  (long long)result.search->episodes, result.search->search_return,
+                                                  result.search->fresh_return};
+            for (int k = 0; k < c.pretrain.embedding.z_size; ++k)
+              row.push_back(k < result.search->best.size() ? result.search->best[k] : NAN);
+            nlopt.row(row);
+          }
+          Rng trace_rng(static_cast<std::uint64_t>(seed) * 15485863u + 7);
+          const agent::TransferTrace tr = run->traceEpisode(trace_rng);
+          for (int j = 0; j < tr.observations.cols(); ++j) {
+            std::vector<reports::CsvValue> row = {name(), task, method, (long long)seed, (long long)j};
+            for (int k = 0; k < 4; ++k) row.push_back(k < tr.z.rows() ? tr.z(k, j) : NAN);
+            row.push_back(tr.observations(0, j));
+            row.push_back(tr.observations(1, j));
+            row.push_back(tr.rewards[j]);
+            ztrace.row(row);
+          }
+          base += tc.env_steps;
+          progress.set(base);
+        }
+      }
+    }
+    for (auto* w : {&curves, &pre, &ztrace, &nlopt}) w->close();
+    for (const char* f : {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv"}) ctx.outputs.push_back(f);
+    for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
+  }
+
+  std::vector<std::string> report(const std::filesystem::path& dir, std::ostream&) override {
+    PointMassTransferConfig c;
+    try {
+      readConfig(parseToml(reports::readFile(dir / "config.toml"), (dir / "config.toml").string()), c);
+    } catch (const ConfigError& e) {
+      throw std::runtime_error(e.what());
+    }
+    const auto t = reports::readCsv(dir / "transfer.csv");
+    const auto ct = t.column("task"), cm = t.column("method"), cs = t.column("seed"), ce = t.column("env_steps"),
+               cr = t.column("return_mean");
+    // (task, method) -> seed -> curve
+    std::map<std::pair<std::string, std::string>, std::map<std::string, std::vector<std::pair<double, double>>>> curves;
+    for (const auto& r : t.rows) curves[{r[ct], r[cm]}][r[cs]].push_back({std::stod(r[ce]), std::stod(r[cr])});
+
+    std::ostringstream md;
+    md << "# pointmass-transfer\n\n" << description() << ".\n\n"
+       << "Generated by `skillspace report` from transfer.csv. Means over seeds with 95 % CIs (Student's t).\n"
+       << "*Steps to reach* = low-level environment steps at the first evaluation with mean return ≥ "
+       << c.target_return << " (mean over the seeds that reach it; `reached` counts them). nlopt-search's curve is its\n"
+       << "best-so-far return on the search seeds against the low-level steps the search used; its final value is\n"
+       << "the winner's return on fresh seeds.\n\n"
+       << "| task | method | final return (95 % CI) | steps to reach | reached | n |\n|---|---|---|---|---|---|\n";
+    std::ostringstream agg;
+    agg << "task,method,env_steps,n,mean,ci_low,ci_high\n";
+    char buf[512];
+    for (const auto& task : c.tasks)
+      for (const auto& method : c.methods) {
+        auto it = curves.find({task, method});
+        if (it == curves.end()) continue;
+        std::vector<double> finals, reach;
+        std::map<double, std::vector<double>> by_step;
+        for (const auto& [seed, curve] : it->second) {
+          finals.push_back(curve.back().second);
+          for (const auto& [s, r] : curve) by_step[s].push_back(r);
+          for (const auto& [s, r] : curve)
+            if (r >= c.target_return) {
+              reach.push_back(s);
+              break;
+            }
+        }
+        for (const auto& [s, rs] : by_step) {
+          const auto a = analysis::aggregate(rs);
+          agg << task << "," << method << "," << reports::formatNumber(s) << "," << a.n << "," << reports::formatNumber(a.mean)
+              << "," << reports::formatNumber(a.ci95_low) << "," << reports::formatNumber(a.ci95_high) << "\n";
+        }
+        const auto f = analysis::aggregate(finals), r = analysis::aggregate(reach);
+        std::snprintf(buf, sizeof buf, "| %s | %s | %.2f [%.2f, %.2f] | %s | %d of %d | %d |\n", task.c_str(), method.c_str(),
+                      f.mean, f.ci95_low, f.ci95_high, r.n ? std::to_string((long long)r.mean).c_str() : "not reached",
+                      r.n, f.n, f.n);
+        md << buf;
+      }
+    md << "\nThe paper (Fig. 4, manipulation) finds the embedding transfer fastest, with scratch, task-id and no-KL\n"
+       << "slower or failing; this study asks the same on the point mass. Columns: reports/README.md.\n";
+    reports::writeFileAtomic(dir / "summary.md", md.str());
+    reports::writeFileAtomic(dir / "transfer_aggregate.csv", agg.str());
+    std::vector<std::string> written = {"summary.md", "transfer_aggregate.csv"};
+    for (const auto& task : c.tasks) {
+      std::ostringstream g;
+      g << "set termoption noenhanced\nset key bottom right\nset title 'pointmass-transfer, " << task
+        << ": return (mean and 95 % CI over seeds)'\nset xlabel 'low-level environment steps'\nset ylabel 'return'\nplot ";
+      int i = 0;
+      for (const auto& method : c.methods) {
+        const std::string sel = "(strcol(1) eq '" + task + "' && strcol(2) eq '" + method + "' ? ";
+        g << (i ? ", " : "") << "'transfer_aggregate.csv' skip 1 using 3:" << sel << "$6 : 1/0):" << sel
+          << "$7 : 1/0) with filledcurves lc " << i + 1 << " fs transparent solid 0.2 notitle, "
+          << "'transfer_aggregate.csv' skip 1 using 3:" << sel << "$5 : 1/0) with linespoints lc " << i + 1 << " title '"
+          << method << "'";
+        ++i;
+      }
+      g << "\n";
+      for (const auto& f : reports::renderFigure(dir, "transfer_" + task, g.str())) written.push_back(f);
+    }
+    return written;
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Study> makePointMassTransferStudy() { return std::make_unique<PointMassTransfer>(); }
+
+}  // namespace skillspace::experiments

@@ -1,0 +1,48 @@
+// Study `pointmass-transfer` (new: the paper's section 5 on the point mass). Pre-train on
+// `four-directions` (T = 4, one goal per direction) with the variants embedding, no-kl and task-id, then
+// transfer to
+//   diagonal   a goal between two learned directions (interpolation), and
+//   sequence   reach one goal, then another, sparse reward (sequencing; the transfer policy sees the
+//              "first goal reached" flag, the frozen skill policy does not),
+// with the methods embedding, no-kl, task-id (agent/transfer.h), flat (from scratch) and nlopt-search
+// (derivative-free embedding search). Output: learning curves against low-level environment steps.
+#pragma once
+
+#include <memory>
+
+#include "agent/learner_config.h"
+#include "agent/transfer.h"
+#include "dynamics/point_mass.h"
+#include "experiments/study.h"
+
+namespace skillspace::experiments {
+
+struct PointMassTransferConfig {
+  std::string study = "pointmass-transfer";
+  std::vector<int> seeds = {0, 1, 2};
+  int pretrain_steps = 20000;  // environment steps of each pre-training run (four-directions)
+  std::vector<std::string> tasks = {"diagonal", "sequence"};
+  std::vector<std::string> methods = {"embedding", "no-kl", "task-id", "flat", "nlopt-search"};
+  double target_return = 10.0;  // "environment steps to reach a fixed return": the first evaluation ≥ this
+  dynamics::PointMassConfig env;   // task_set is replaced: four-directions, then each task
+  agent::LearnerConfig pretrain;   // variant replaced per method (embedding, no-kl, task-id)
+  agent::TransferConfig transfer;  // method and checkpoint replaced per run
+
+  template <class V>
+  void visit(V& v) {
+    v.field("study", study, {"pointmass-transfer"});
+    v.field("seeds", seeds, 0, 1000000);
+    v.field("pretrain_steps", pretrain_steps, 1, 100000000);
+    v.field("tasks", tasks, {"diagonal", "sequence"});
+    v.field("methods", methods, {"embedding", "no-kl", "task-id", "flat", "nlopt-search"});
+    v.field("target_return", target_return, -1e9, 1e9);
+    v.section("env", env);
+    v.section("pretrain", pretrain);
+    v.section("transfer", transfer);
+  }
+  void validate() const;
+};
+
+std::unique_ptr<Study> makePointMassTransferStudy();
+
+}  // namespace skillspace::experiments
