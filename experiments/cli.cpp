@@ -176,7 +176,7 @@ int runCli(int argc, char** argv) {
   run->add_option("--out", run_args.out, "Run directory (default out/<study>)");
   run->add_option("--seeds", run_args.seeds, "Seeds, e.g. 0-4 or 0,3,7 (default: the config's `seeds`)");
   run->add_option("--set", run_args.sets, "Override a config value: --set key.sub=value (repeatable; TOML value)");
-  run->add_option("--threads", run_args.threads, "Threads for actors and independent runs")->check(CLI::Range(1, 256));
+  run->add_option("--threads", run_args.threads, "Actor threads of the learning studies (1: the deterministic mode, bit-identical per seed; N > 1: threaded, not bit-identical)")->check(CLI::Range(1, 256));
   run->add_flag("--quiet", run_args.quiet, "No progress output");
   run->add_flag("--force", run_args.force, "Overwrite a run directory that holds an earlier run");
 

@@ -94,7 +94,11 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     reports::Progress progress(name(), per_run * std::int64_t(c.variants.size() * ctx.seeds.size()), ctx.quiet, *ctx.log);
     std::int64_t base = 0;
     for (const auto& variant : c.variants) {
-      const agent::LearnerConfig lc = c.learnerFor(variant);
+      agent::LearnerConfig lc = c.learnerFor(variant);
+      if (ctx.threads > 1) {  // --threads N: N actor threads (threaded mode is not bit-identical per seed)
+        lc.trainer.deterministic = false;
+        lc.actor.threads = ctx.threads;
+      }
       for (int seed : ctx.seeds) {
         dynamics::PointMass env(c.env), eval_env(c.env);
         agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));

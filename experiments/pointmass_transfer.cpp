@@ -71,6 +71,10 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
         agent::LearnerConfig lc = c.pretrain;
         lc.variant = variant;
+        if (ctx.threads > 1) {  // --threads N: N actor threads (not bit-identical per seed)
+          lc.trainer.deterministic = false;
+          lc.actor.threads = ctx.threads;
+        }
         agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
         trainer.train(env, c.pretrain_steps, {}, [&](std::int64_t s, std::int64_t) { progress.set(base + s); });
         Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
