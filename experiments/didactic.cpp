@@ -59,11 +59,10 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
   std::string description() const override { return text_.description; }
 
   void configure(const toml::table& table) override {
-    DidacticConfig c;
-    c.study = text_.name;
-    std::swap(config_, c);
+    config_ = DidacticConfig{};
+    config_.study = text_.name;
     applyStudyDefaults();
-    c = config_;
+    DidacticConfig c = config_;
     readConfig(table, c);
     if (c.study != text_.name) throw ConfigError("study must be \"" + std::string(text_.name) + "\", got \"" + c.study + "\"");
     config_ = c;
@@ -246,10 +245,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     for (const auto& r : ret.rows) {
       auto& l = last[r[cv]][r[cs]];
       const double steps = num(r[ce]);
-      if (steps > l.first || l.second.empty()) {
-        if (steps > l.first) l.second.clear();
-        l.first = steps;
-      }
+      if (steps > l.first) l = {steps, {}};  // keep the last evaluation only (steps ≥ 0, l starts at 0)
       if (steps == l.first) l.second.push_back(num(r[cr]));
     }
     for (const auto& v : c.variants) {
@@ -269,9 +265,8 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     const auto cv = cov.column("variant"), cs = cov.column("seed"), cg = cov.column("goal"), cf = cov.column("fraction");
     std::map<std::string, std::map<std::string, int>> distinct;
     for (const auto& r : cov.rows) {
-      int& n = distinct[r[cv]][r[cs]];
+      int& n = distinct[r[cv]][r[cs]];  // seeds with no covered goal still get a 0 entry
       if (num(r[cg]) >= 0 && num(r[cf]) >= c.coverage_min_fraction) ++n;
-      else n += 0;
     }
     for (const auto& v : c.variants) {
       std::vector<double> x;
@@ -290,7 +285,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     for (const auto& r : kl.rows) {
       if (num(r[ci]) != 0) continue;
       auto& l = last[r[cs]];
-      if (num(r[cu]) > l.first || l.second.empty()) l = {num(r[cu]), {}};
+      if (num(r[cu]) > l.first) l = {num(r[cu]), {}};
       if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
     }
     for (int j = 1; j < 4; ++j) {
