@@ -1,5 +1,6 @@
 // Derivative-free embedding search with NLopt (beyond the paper; DESIGN.md "Beyond the paper").
 #include "agent/embedding_search.h"
+#include "agent/config_check.h"
 
 #include <nlopt.hpp>
 
@@ -13,27 +14,6 @@
 
 namespace skillspace::agent {
 namespace {
-
-struct RangeCheck {
-  template <class T>
-  void field(const char* key, T& value, T lo, T hi) const {
-    if (!(value >= lo && value <= hi)) {  // also rejects NaN
-      std::ostringstream msg;
-      msg << "config: nlopt_search." << key << " must be in [" << lo << ", " << hi << "], got " << value;
-      throw std::invalid_argument(msg.str());
-    }
-  }
-  void field(const char*, bool&) const {}
-  void field(const char* key, std::string& value, std::initializer_list<const char*> choices) const {
-    std::string list;
-    for (const char* c : choices) {
-      if (value == c) return;
-      list += (list.empty() ? "" : ", ") + std::string(c);
-    }
-    throw std::invalid_argument("config: nlopt_search." + std::string(key) + " must be one of " + list +
-                                ", got \"" + value + "\"");
-  }
-};
 
 std::string describe(nlopt::result r) {
   switch (r) {
@@ -136,9 +116,7 @@ EpisodeSeeds drawSeeds(int count, std::mt19937_64& rng, std::unordered_set<std::
 }  // namespace
 
 void EmbeddingSearchConfig::validate() const {
-  EmbeddingSearchConfig copy = *this;
-  RangeCheck check;
-  copy.visit(check);
+  checkConfigRanges(*this, "nlopt_search");
   if (maxEvaluations() < 2)
     throw std::invalid_argument("config: nlopt_search.budget_episodes (" + std::to_string(budget_episodes) +
                                 ") must allow at least 2 candidates of nlopt_search.episodes_per_candidate (" +

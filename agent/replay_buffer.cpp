@@ -1,5 +1,6 @@
 // Episode replay (paper section 3.3, A.2; DESIGN.md "Replay"): storage, uniform sequence sampling, checkpoints.
 #include "agent/replay_buffer.h"
+#include "agent/config_check.h"
 
 #include <algorithm>
 #include <cstring>
@@ -11,17 +12,6 @@
 
 namespace skillspace::agent {
 namespace {
-
-struct RangeCheck {
-  const char* prefix;
-  void field(const char* key, int& value, int lo, int hi) const {
-    if (value < lo || value > hi) {
-      std::ostringstream msg;
-      msg << "config: " << prefix << "." << key << " must be in [" << lo << ", " << hi << "], got " << value;
-      throw std::invalid_argument(msg.str());
-    }
-  }
-};
 
 // An unbiased draw from [0, n), n > 0, independent of the standard library's distribution implementation.
 std::int64_t uniformIndex(Rng& rng, std::int64_t n) {
@@ -80,9 +70,7 @@ void getFloats(std::istream& is, float* data, Eigen::Index count, const char* wh
 }  // namespace
 
 void ReplayConfig::validate() const {
-  ReplayConfig copy = *this;
-  RangeCheck check{"replay"};
-  copy.visit(check);
+  checkConfigRanges(*this, "replay");
 }
 
 ReplayBuffer::ReplayBuffer(int observation_size, int action_size, int z_size, int capacity)

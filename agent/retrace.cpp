@@ -1,5 +1,6 @@
 // Retrace targets (paper eq. 7, A.2) and traces c_k.
 #include "agent/retrace.h"
+#include "agent/config_check.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,18 +11,6 @@
 
 namespace skillspace::agent {
 namespace {
-
-struct RangeCheck {
-  template <class T>
-  void field(const char* key, T& value, T lo, T hi) const {
-    if (!(value >= lo && value <= hi)) {  // also rejects NaN
-      std::ostringstream msg;
-      msg << "config: retrace." << key << " must be in [" << lo << ", " << hi << "], got " << value;
-      throw std::invalid_argument(msg.str());
-    }
-  }
-  void field(const char*, bool&) const {}
-};
 
 void requireLength(const char* name, Eigen::Index got, Eigen::Index want) {
   if (got != want) {
@@ -34,9 +23,7 @@ void requireLength(const char* name, Eigen::Index got, Eigen::Index want) {
 }  // namespace
 
 void RetraceConfig::validate() const {
-  RetraceConfig copy = *this;
-  RangeCheck check;
-  copy.visit(check);
+  checkConfigRanges(*this, "retrace");
 }
 
 void calcTraces(const Eigen::Ref<const Eigen::VectorXf>& log_pi, const Eigen::Ref<const Eigen::VectorXf>& log_b_u,
