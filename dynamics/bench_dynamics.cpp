@@ -1,7 +1,9 @@
 // The manipulation-scene speed bench. See bench_dynamics.h.
 #include "dynamics/bench_dynamics.h"
 
-#include <chrono>
+#include <time.h>
+
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -13,9 +15,17 @@ SimTK::Transform calcBlockInHandPose(const ManipulationScene& env, const std::ar
   return SimTK::Transform(p_GE);
 }
 
+namespace {
+// This thread's CPU time (s): the machine is shared, so wall time would count other processes' work.
+double getThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+}  // namespace
+
 std::vector<DynamicsBenchRow> runDynamicsBench(const SceneConfig& base, int steps,
                                                const std::vector<std::string>& scenes) {
-  using Clock = std::chrono::steady_clock;
   std::vector<DynamicsBenchRow> rows;
   for (const std::string& name : scenes.empty() ? getSceneNames() : scenes) {
     SceneConfig c = base;
@@ -26,10 +36,15 @@ std::vector<DynamicsBenchRow> runDynamicsBench(const SceneConfig& base, int step
       DynamicsBenchRow row;
       row.scene = name, row.motion = motion;
       const bool press = row.motion == "press";
-      // Reset time: the mean over 200 resets.
-      auto t0 = Clock::now();
-      for (int i = 0; i < 200; ++i) env.reset(0, rng);
-      row.reset_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count() / 200;
+      // Reset time: the median of 5 batches of 40 resets (thread CPU time).
+      std::vector<double> batches;
+      for (int b = 0; b < 5; ++b) {
+        const double t0 = getThreadCpuSeconds();
+        for (int i = 0; i < 40; ++i) env.reset(0, rng);
+        batches.push_back(1e6 * (getThreadCpuSeconds() - t0) / 40);
+      }
+      std::sort(batches.begin(), batches.end());
+      row.reset_us = batches[2];
 
       std::uniform_real_distribution<double> u(-1, 1);
       const auto home = getHomePose();
@@ -39,7 +54,7 @@ std::vector<DynamicsBenchRow> runDynamicsBench(const SceneConfig& base, int step
       };
       startEpisode();
       long internal = 0;
-      t0 = Clock::now();
+      const double t0 = getThreadCpuSeconds();
       Eigen::VectorXd a(kArmDofs);
       for (int k = 0; k < steps; ++k) {
         const auto g = env.calcGravityCompensation();
@@ -61,7 +76,7 @@ std::vector<DynamicsBenchRow> runDynamicsBench(const SceneConfig& base, int step
         }
       }
       internal += env.getIntegrator().getNumStepsTaken();
-      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+      const double s = getThreadCpuSeconds() - t0;
       row.control_steps_per_s = steps / s;
       row.internal_steps_per_control_step = static_cast<double>(internal) / steps;
       row.simulation_errors = env.counters().simulation_errors;

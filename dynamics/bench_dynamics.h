@@ -1,6 +1,7 @@
 // Speed of the manipulation scenes (issue 6, "Speed"): control steps per second at the control rate with
 // random torques and with a scripted contact-heavy motion (the fingers pressing the block), and the reset
-// time. Speed is measured here, never asserted in tests (DESIGN.md, "Conventions").
+// time, in thread CPU time (per core; the machine is shared). Speed is measured here, never asserted in
+// tests (DESIGN.md, "Conventions").
 #pragma once
 
 #include <string>
@@ -14,7 +15,7 @@ struct DynamicsBenchRow {
   std::string scene;
   std::string motion;              // "random" | "press"
   double control_steps_per_s = 0;
-  double reset_us = 0;             // mean wall time of one reset
+  double reset_us = 0;             // one reset: the median of 5 batches of 40 (thread CPU time)
   double internal_steps_per_control_step = 0;
   long simulation_errors = 0;
 };

@@ -97,6 +97,11 @@ struct ManipulationScene::Impl {
   int step_count = 0;
   bool rail_engaged = false;
   bool failed = false;
+  // Reset writes into the integrator's state instead of re-initializing it: only for the fixed-step
+  // integrator (the error-controlled ones would keep the previous episode's step size), after a first
+  // full initialize, and never after a failure (the state may hold NaN or a half-taken step).
+  bool in_place_reset = false;
+  bool integ_ready = false;
   std::string last_error;
   double rest_z = 0;
 
@@ -155,6 +160,7 @@ struct ManipulationScene::Impl {
       integ->setMaximumStepSize(config.physics_step);
     }
     integ->setReturnEveryInternalStep(config.track_energy);
+    in_place_reset = config.integrator == "semi-explicit-euler" && config.reset_in_place;
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     rest_z = h;
 
@@ -258,36 +264,54 @@ struct ManipulationScene::Impl {
     }
   }
 
-  // Applies the task's Instance-stage choices (obstacles, spring, string, rail) to s.
+  // Applies the task's Instance-stage choices (obstacles, spring, string, rail) to s. An element is only
+  // switched when its state differs: each switch invalidates the Instance stage (a re-realization).
   void applyTask(int t, SimTK::State& s) {
     const SceneTask& tk = tasks[t];
     for (std::size_t b = 0; b < boxes.size(); ++b)
       contact->setBoxActive(static_cast<int>(b), std::find(tk.boxes.begin(), tk.boxes.end(), b) != tk.boxes.end());
-    if (has_spring) {
-      if (tk.spring) spring.enable(s); else spring.disable(s);
-    }
-    if (has_string) {
-      if (tk.string) string.enable(s); else string.disable(s);
-    }
-    if (has_rail) {
-      if (tk.rail) rail_line.enable(s), rail_orientation.enable(s);
-      else rail_line.disable(s), rail_orientation.disable(s);
-    }
+    const auto set = [&s](auto& element, bool on) {
+      if (element.isDisabled(s) != on) return;
+      if (on) element.enable(s); else element.disable(s);
+    };
+    if (has_spring) set(spring, tk.spring);
+    if (has_string) set(string, tk.string);
+    if (has_rail) set(rail_line, tk.rail), set(rail_orientation, tk.rail);
     rail_engaged = tk.rail;
   }
 
-  Eigen::VectorXd start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
-    if (t < 0 || t >= spec.task_count)
-      throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
-                                  std::to_string(spec.task_count) + ")");
-    SimTK::State s = default_state;
+  // The episode's first state: task t's elements, arm pose q at rest, block at X_GK at rest, no torques.
+  void setEpisodeState(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK, SimTK::State& s) {
     s.setTime(0);
     applyTask(t, s);
     setArmPose(arm, s, q);
     block.setQToFitTransform(s, X_GK);
     block.setUToFitVelocity(s, SimTK::SpatialVec(Vec3(0), Vec3(0)));
     applied.clearAllForces(s);
-    stepper->initialize(s);
+  }
+
+  Eigen::VectorXd start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
+    if (t < 0 || t >= spec.task_count)
+      throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
+                                  std::to_string(spec.task_count) + ")");
+    if (in_place_reset && integ_ready && !failed) {
+      // Reset in place (fixed-step integrator, healthy previous episode): overwrite every q, u, time and
+      // discrete input of the integrator's own state and restart its continuous interval. This skips
+      // Integrator::initialize's two State copies, forced projection, initialization events and two
+      // realizations to Acceleration (~95 µs of ~100 µs; README, "Speed"). The system is never rebuilt and
+      // the episode is the same as after a full initialize (SceneReset test).
+      SimTK::State& s = integ->updAdvancedState();
+      setEpisodeState(t, q, X_GK, s);
+      if (tasks[t].rail) system.project(s, integ->getConstraintToleranceInUse());  // a block off the rail
+      system.realize(s, Stage::Velocity);
+      integ->reinitialize(Stage::Instance, false);
+      integ->resetAllStatistics();
+    } else {
+      SimTK::State s = default_state;
+      setEpisodeState(t, q, X_GK, s);
+      stepper->initialize(s);
+      integ_ready = true;
+    }
     dissipated = 0;
     if (config.track_energy) power = calcPower(getState());
     task = t;

@@ -59,6 +59,7 @@ struct SceneConfig {
   double gravity_tilt_deg = 0.0;  // tilts gravity about x: a floor tilted by this angle (creep validation)
   bool lossless = false;          // no damping, friction, contact or stop dissipation (validation)
   bool track_energy = false;      // integrate the dissipated power (a z state) for energy balances
+  bool reset_in_place = true;     // semi-explicit Euler: reset rewrites the integrator's state (no initialize)
   double block_half = 0.025;      // m, half the cube's side
   double block_mass = 0.1;        // kg
   double centre_x = 0.5;          // m, the workspace centre (goal of push-to-goal and l-wall)
@@ -89,6 +90,7 @@ struct SceneConfig {
     v.field("gravity_tilt_deg", gravity_tilt_deg, -90.0, 90.0);
     v.field("lossless", lossless);
     v.field("track_energy", track_energy);
+    v.field("reset_in_place", reset_in_place);
     v.field("block_half", block_half, 0.005, 0.1);
     v.field("block_mass", block_mass, 1e-3, 10.0);
     v.field("centre_x", centre_x, 0.2, 0.9);

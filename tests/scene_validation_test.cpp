@@ -218,6 +218,54 @@ TEST(SceneRobustness, ClipsBadActionsAndTruncatesNumericalFailures) {
   EXPECT_NO_THROW(unstable.reset(0, rng));
 }
 
+// Reset in place (the default: the integrator's own state is rewritten, no Integrator::initialize) gives
+// the same episodes as a full initialize, across task switches, a released rail and its re-engagement.
+TEST(SceneReset, InPlaceResetGivesTheSameEpisodesAsAFullInitialize) {
+  SceneConfig c;
+  c.task_set = "pretrain-rail-push";  // rail-lift (rail, no table) and table-push (table, no rail)
+  SceneConfig full = c;
+  full.reset_in_place = false;
+  ManipulationScene fast(c), slow(full);
+  Rng rng_fast(11), rng_slow(11), act_fast(12), act_slow(12);
+  double max_diff = 0;
+  // Steps both scenes with the same random torques and compares the observations.
+  const auto run = [&](int steps) {
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int k = 0; k < steps; ++k) {
+      Eigen::VectorXd a(kArmDofs), b(kArmDofs);
+      const auto ga = fast.calcGravityCompensation(), gb = slow.calcGravityCompensation();
+      for (int j = 0; j < kArmDofs; ++j) {
+        a[j] = ga[j] + 0.3 * fast.spec().action_high[j] * u(act_fast);
+        b[j] = gb[j] + 0.3 * slow.spec().action_high[j] * u(act_slow);
+      }
+      const StepResult ra = fast.step(a), rb = slow.step(b);
+      ASSERT_EQ(ra.truncated, rb.truncated);
+      max_diff = std::max(max_diff, (ra.observation - rb.observation).lpNorm<Eigen::Infinity>());
+    }
+  };
+  const auto& cfg = fast.getConfig();
+  const SimTK::Transform high(SimTK::Vec3(cfg.rail_x, cfg.centre_y, cfg.table_height + cfg.block_half + 0.02));
+  for (ManipulationScene* env : {&fast, &slow}) env->resetTo(0, getFarPose(), high);
+  run(5);
+  ASSERT_FALSE(fast.isRailEngaged());  // released at the first step
+  ASSERT_FALSE(slow.isRailEngaged());
+  const int tasks[] = {1, 0, 0, 1};
+  for (int t : tasks) {
+    const Eigen::VectorXd oa = fast.reset(t, rng_fast), ob = slow.reset(t, rng_slow);
+    max_diff = std::max(max_diff, (oa - ob).lpNorm<Eigen::Infinity>());
+    EXPECT_EQ(fast.isRailEngaged(), t == 0);
+    EXPECT_EQ(fast.getIntegrator().getNumStepsTaken(), 0);
+    run(20);
+    if (t == 0) {  // the rail is on again after the release
+      EXPECT_NEAR(fast.getBlockTransform().p()[0], cfg.rail_x, 1e-4);
+      EXPECT_NEAR(fast.getBlockTransform().p()[1], cfg.centre_y, 1e-4);
+    }
+  }
+  RecordProperty("max_observation_difference", std::to_string(max_diff));
+  EXPECT_LE(max_diff, 1e-9);
+  EXPECT_EQ(fast.counters().simulation_errors, 0);
+}
+
 TEST(SceneConfigCheck, ValidateNamesTheKey) {
   SceneConfig c;
   c.arm.torque_limits = {1.0};
