@@ -103,16 +103,42 @@ ManipulationContact::ManipulationContact(const SimTK::SimbodyMatterSubsystem& ma
 }
 
 void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const {
-  const SimTK::MobilizedBody& ground = matter_.getGround();
   const SimTK::MobilizedBody& blk = matter_.getMobilizedBody(block_);
   const SimTK::Transform& X_GK = blk.getBodyTransform(s);
   const double k_block = cfg_.stiffness * cfg_.block_stiffness_scale;
 
+  // A body's pose and spatial velocity, fetched at its first contact and once per call (each Simbody
+  // accessor is a cache look-up); ground (index 0) is at rest.
+  struct Kin {
+    const SimTK::MobilizedBody* body = nullptr;
+    const SimTK::State* state = nullptr;
+    SimTK::MobilizedBodyIndex index;
+    bool fetched = false;
+    Vec3 p_GB{0}, w_GB{0}, v_GB{0};
+    Kin(const SimTK::MobilizedBody& B, const SimTK::State& st) : body(&B), state(&st), index(B.getMobilizedBodyIndex()) {
+      fetched = index == 0;
+    }
+    Vec3 calcVelocity(const Vec3& P_G) {
+      fetch();
+      return v_GB + w_GB % (P_G - p_GB);
+    }
+    void fetch() {
+      if (fetched) return;
+      fetched = true;
+      p_GB = body->getBodyOriginLocation(*state);
+      const SimTK::SpatialVec& V = body->getBodyVelocity(*state);
+      w_GB = V[0], v_GB = V[1];
+    }
+  };
+  Kin ground(matter_.getGround(), s), block(blk, s);
+  // The force F at P_G on body B, as Simbody's applyForceToBodyPoint adds it (moment about B's origin).
+  const auto apply = [&acc](Kin& B, const Vec3& P_G, const Vec3& F) {
+    if (B.index != 0) (*acc.body_forces)[B.index] += SimTK::SpatialVec((P_G - B.p_GB) % F, F);
+  };
+
   // One contact: body A is pushed along n_G at P_G, body B the other way.
-  auto contact = [&](const SimTK::MobilizedBody& A, const SimTK::MobilizedBody& B, const Vec3& P_G, const Vec3& n_G,
-                     double delta, double k) {
-    const Vec3 p_A = A.findStationAtGroundPoint(s, P_G), p_B = B.findStationAtGroundPoint(s, P_G);
-    const Vec3 v = A.findStationVelocityInGround(s, p_A) - B.findStationVelocityInGround(s, p_B);
+  auto contact = [&](Kin& A, Kin& B, const Vec3& P_G, const Vec3& n_G, double delta, double k) {
+    const Vec3 v = A.calcVelocity(P_G) - B.calcVelocity(P_G);
     const double vn = ~v * n_G;
     const double rate = -vn;  // δ̇
     const double c = lossless_ ? 0.0 : cfg_.damping;
@@ -134,8 +160,8 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     if (acc.body_forces) {
       Vec3 F = fn * n_G;
       if (slip > 0) F -= (ft / slip) * vt;
-      if (A.getMobilizedBodyIndex() != 0) A.applyForceToBodyPoint(s, p_A, F, *acc.body_forces);
-      if (B.getMobilizedBodyIndex() != 0) B.applyForceToBodyPoint(s, p_B, -F, *acc.body_forces);
+      apply(A, P_G, F);
+      apply(B, P_G, -F);
     }
     if (acc.reports) acc.reports->push_back({P_G, n_G, fn, ft, slip});
   };
@@ -145,25 +171,27 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
   for (const ArmSphere& sp : spheres_) {
     const SimTK::MobilizedBody& body = matter_.getMobilizedBody(sp.body);
     const Vec3 c_G = body.getBodyTransform(s) * sp.p_BS;
+    Kin kin(body, s);
     // vs the floor z = 0
-    if (c_G[2] < sp.radius) contact(body, ground, Vec3(c_G[0], c_G[1], 0), Vec3(0, 0, 1), sp.radius - c_G[2], cfg_.stiffness);
+    if (c_G[2] < sp.radius)
+      contact(kin, ground, Vec3(c_G[0], c_G[1], 0), Vec3(0, 0, 1), sp.radius - c_G[2], cfg_.stiffness);
     // vs the block
     const Vec3 c_K = ~X_GK * c_G;
     if (c_K.norm() < sp.radius + block_half_.norm() && findSphereBox(c_K, sp.radius, block_half_, &depth, &n, &pt))
-      contact(body, blk, X_GK * pt, X_GK.R() * n, depth, cfg_.stiffness);
+      contact(kin, block, X_GK * pt, X_GK.R() * n, depth, cfg_.stiffness);
     // vs static boxes
     for (std::size_t b = 0; b < boxes_.size(); ++b) {
       if (!active_[b]) continue;
       const Vec3 c_C = ~boxes_[b].X_GC * c_G;
       if (c_C.norm() > sp.radius + boxes_[b].half.norm()) continue;
       if (findSphereBox(c_C, sp.radius, boxes_[b].half, &depth, &n, &pt))
-        contact(body, ground, boxes_[b].X_GC * pt, boxes_[b].X_GC.R() * n, depth, cfg_.stiffness);
+        contact(kin, ground, boxes_[b].X_GC * pt, boxes_[b].X_GC.R() * n, depth, cfg_.stiffness);
     }
   }
   // Block points vs the floor.
   for (const Vec3& p_K : block_points_) {
     const Vec3 p_G = X_GK * p_K;
-    if (p_G[2] < 0) contact(blk, ground, p_G, Vec3(0, 0, 1), -p_G[2], k_block);
+    if (p_G[2] < 0) contact(block, ground, p_G, Vec3(0, 0, 1), -p_G[2], k_block);
   }
   // Block vs static boxes, both ways.
   const double r_block = block_half_.norm();
@@ -173,11 +201,11 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     if ((X_GK.p() - box.X_GC.p()).norm() > r_block + box.half.norm()) continue;
     for (const Vec3& p_K : block_points_) {
       const Vec3 p_G = X_GK * p_K;
-      if (findPointInBox(~box.X_GC * p_G, box.half, &depth, &n)) contact(blk, ground, p_G, box.X_GC.R() * n, depth, k_block);
+      if (findPointInBox(~box.X_GC * p_G, box.half, &depth, &n)) contact(block, ground, p_G, box.X_GC.R() * n, depth, k_block);
     }
     for (const Vec3& p_G : box_points_[b]) {
       if ((p_G - X_GK.p()).norm() > r_block) continue;
-      if (findPointInBox(~X_GK * p_G, block_half_, &depth, &n)) contact(ground, blk, p_G, X_GK.R() * n, depth, k_block);
+      if (findPointInBox(~X_GK * p_G, block_half_, &depth, &n)) contact(ground, block, p_G, X_GK.R() * n, depth, k_block);
     }
   }
 }

@@ -513,11 +513,12 @@ double ManipulationScene::getDissipatedEnergy() const {
 std::array<double, kArmDofs> ManipulationScene::calcGravityCompensation() const {
   const Impl& m = *impl_;
   SimTK::State& s = m.scratch;
-  s = getState();
-  // Not s.updU() = 0: State's inline accessors (StateImpl.h) differ with NDEBUG from Debian's Simbody build.
-  for (int j = 0; j < kArmDofs; ++j) m.arm.joints[j].setOneU(s, 0, 0.0);
-  m.block.setUToFitVelocity(s, SimTK::SpatialVec(Vec3(0), Vec3(0)));
-  m.system.realize(s, Stage::Velocity);
+  // The arm's q into the scratch state (not a State copy: ~40 µs); the block's pose and the task's
+  // elements do not enter the arm's gravity torques. Not s.updQ() = ...: State's inline accessors
+  // (StateImpl.h) differ with NDEBUG from Debian's Simbody build.
+  const SimTK::State& current = getState();
+  for (int j = 0; j < kArmDofs; ++j) m.arm.joints[j].setOneQ(s, 0, m.arm.joints[j].getOneQ(current, 0));
+  m.system.realize(s, Stage::Position);
   // τ_g = −Jᵀ F_gravity: the mobility forces that balance gravity on every arm body.
   SimTK::Vector_<SimTK::SpatialVec> F(m.matter.getNumBodies(), SimTK::SpatialVec(Vec3(0), Vec3(0)));
   const double tilt = m.config.gravity_tilt_deg * M_PI / 180.0;

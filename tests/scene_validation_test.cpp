@@ -266,6 +266,23 @@ TEST(SceneReset, InPlaceResetGivesTheSameEpisodesAsAFullInitialize) {
   EXPECT_EQ(fast.counters().simulation_errors, 0);
 }
 
+// calcGravityCompensation holds the arm still (two poses in turn: its scratch state follows the scene's).
+TEST(SceneGravityCompensation, HoldsTheArmStillInTwoPoses) {
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  ManipulationScene env(c);
+  const std::array<double, kArmDofs> poses[] = {getFarPose(), {-2.2, 0.6, 1.2, 0.4, -0.6, 0.3, 0.2, 0.4, 0.1}};
+  for (const auto& q : poses) {
+    env.resetTo(0, q, SimTK::Transform(SimTK::Vec3(0.5, 0.3, 0.025)));
+    for (int k = 0; k < 2; ++k) {
+      const auto g = env.calcGravityCompensation();
+      const Eigen::VectorXd o = env.step(Eigen::Map<const Eigen::VectorXd>(g.data(), kArmDofs)).observation;
+      for (int j = 0; j < kArmJoints; ++j) EXPECT_NEAR(o[kObsArmU + j], 0.0, 1e-6) << "joint " << j;
+      for (int j = 0; j < kFingerJoints; ++j) EXPECT_NEAR(o[kObsFingerU + j], 0.0, 1e-6) << "finger " << j;
+    }
+  }
+}
+
 TEST(SceneConfigCheck, ValidateNamesTheKey) {
   SceneConfig c;
   c.arm.torque_limits = {1.0};
