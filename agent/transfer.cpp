@@ -133,8 +133,11 @@ TransferEnvironment::TransferEnvironment(const dynamics::Environment& base, Froz
   spec_.name = "transfer/" + b.name;
   spec_.observation_size = b.observation_size;
   spec_.action_size = skill_.latentSize();
-  spec_.action_low = box_.lower;
-  spec_.action_high = box_.upper;
+  // the high-level learner acts in the box normalized to [-1, 1]^d (see latentFromAction)
+  spec_.action_low = Eigen::VectorXd::Constant(box_.lower.size(), -1.0);
+  spec_.action_high = Eigen::VectorXd::Constant(box_.lower.size(), 1.0);
+  center_ = 0.5 * (box_.lower + box_.upper);
+  half_ = 0.5 * (box_.upper - box_.lower);
   spec_.task_count = b.task_count;
   spec_.horizon = b.horizon > 0 ? (b.horizon + hold_ - 1) / hold_ : 0;
   spec_.control_period = b.control_period * hold_;
@@ -148,9 +151,20 @@ Eigen::VectorXd TransferEnvironment::reset(int task, Rng& rng) {
   return obs_;
 }
 
-dynamics::StepResult TransferEnvironment::step(const Eigen::VectorXd& z) {
-  const Eigen::VectorXd zc = z.cwiseMax(box_.lower).cwiseMin(box_.upper);
-  if ((zc.array() != z.array()).any()) ++counters_.clipped_steps;
+Eigen::VectorXd TransferEnvironment::latentFromAction(const Eigen::VectorXd& u) const {
+  return center_ + half_.cwiseProduct(u.cwiseMax(-1.0).cwiseMin(1.0));
+}
+
+Eigen::VectorXd TransferEnvironment::actionFromLatent(const Eigen::VectorXd& z) const {
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(z.size());
+  for (Eigen::Index i = 0; i < z.size(); ++i)
+    if (half_[i] > 0) u[i] = (z[i] - center_[i]) / half_[i];
+  return u;
+}
+
+dynamics::StepResult TransferEnvironment::step(const Eigen::VectorXd& u) {
+  if ((u.array().abs() > 1.0).any()) ++counters_.clipped_steps;
+  const Eigen::VectorXd zc = latentFromAction(u);
   const Eigen::VectorXf zf = zc.cast<float>();
   ++counters_.steps;
   dynamics::StepResult out;
@@ -366,7 +380,7 @@ TransferTrace TransferRun::traceEpisode(Rng& rng) {
     const int hold = config_.nlopt_search.hold_steps;
     eval_env_->reset(0, rng);
     for (int j = 0; j < std::max(1, new_task_->spec().horizon); ++j) {
-      const dynamics::StepResult r = eval_env_->step(search_->best.segment(std::min(j / hold, S - 1) * d, d));
+      const dynamics::StepResult r = eval_env_->step(eval_env_->actionFromLatent(search_->best.segment(std::min(j / hold, S - 1) * d, d)));
       if (r.terminal || r.truncated) break;
     }
   } else {

@@ -134,13 +134,20 @@ struct TransferTrace {
 
 // The high-level MDP: action = z (clipped to the box), held hold_steps low-level steps of `base`, rewards
 // summed. Its observation is the new task's full observation x; the frozen policy sees map(x).
+// The learner sees the box normalized: its action u ∈ [-1, 1]^d, z = centre + half-width ⊙ u. The box of a
+// Gaussian embedding spans tens of units per dimension and differs between dimensions; raw z as the
+// critic's input and one log-σ bound (log of the widest half-range) for every dimension made the
+// high-level learner drift to the box's faces (measured: RESULTS.md, "High-level transfer").
 class TransferEnvironment final : public dynamics::Environment {
  public:
   TransferEnvironment(const dynamics::Environment& base, FrozenSkill skill, ObservationMap map, EmbeddingBox box,
                       int hold_steps);
   const dynamics::EnvSpec& spec() const override { return spec_; }
   Eigen::VectorXd reset(int task, Rng& rng) override;  // draws the frozen policy's seed from rng
-  dynamics::StepResult step(const Eigen::VectorXd& z) override;
+  dynamics::StepResult step(const Eigen::VectorXd& u) override;  // u ∈ [-1, 1]^d (clipped, counted)
+  // z = centre + half-width ⊙ clip(u, -1, 1), and its inverse (a degenerate dimension maps to u = 0).
+  Eigen::VectorXd latentFromAction(const Eigen::VectorXd& u) const;
+  Eigen::VectorXd actionFromLatent(const Eigen::VectorXd& z) const;
   std::unique_ptr<Environment> clone() const override;  // shares the low-level step counter
   const dynamics::EnvCounters& counters() const override { return counters_; }
   int task() const override { return base_->task(); }
@@ -157,6 +164,7 @@ class TransferEnvironment final : public dynamics::Environment {
   FrozenSkill skill_;
   ObservationMap map_;
   EmbeddingBox box_;
+  Eigen::VectorXd center_, half_;
   int hold_;
   dynamics::EnvSpec spec_;
   dynamics::EnvCounters counters_;

@@ -279,5 +279,53 @@ TEST(LearnerCheckpoint, ASkillLearnerIsRebuiltFromTheFileAlone) {
   fs::remove_all(dir);
 }
 
+// A threaded trainer (two actor threads) checkpoints the same state: every actor's snapshot, RNG and next
+// task, and a restored threaded trainer goes on training. (Threaded runs are never bit-identical.)
+TEST(LearnerCheckpoint, AThreadedTrainerIsRestoredAndGoesOn) {
+  const fs::path dir = tempDir("threaded");
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  c.trainer.deterministic = false;
+  c.actor.threads = 2;
+  Trainer a(env.spec(), c, 6);
+  a.train(env, kHalf);
+  ASSERT_EQ(a.actorCount(), 2);
+  ASSERT_GT(a.learner().updates(), 0);
+  saveTrainerCheckpoint(a, dir / "ck.bin", true);
+  Trainer b(env.spec(), c, 77);
+  loadTrainerCheckpoint(b, dir / "ck.bin");
+  expectSameState(a, b);
+  EXPECT_EQ(a.actorRng(1)(), b.actorRng(1)());
+  const std::int64_t updates = b.learner().updates();
+  b.train(env, kFull);
+  EXPECT_GE(b.envSteps(), kFull);
+  EXPECT_GT(b.learner().updates(), updates);
+  // a deterministic trainer (one actor) does not accept the two-actor file
+  Trainer one(env.spec(), smallConfig(), 6);
+  EXPECT_THROW(loadTrainerCheckpoint(one, dir / "ck.bin"), CheckpointError);
+  fs::remove_all(dir);
+}
+
+// The Bernoulli embedding's logits and the relaxed-sample RNG round-trip too: resume is bit-identical.
+TEST(LearnerCheckpoint, ABernoulliEmbeddingResumesBitForBit) {
+  const fs::path dir = tempDir("bernoulli");
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  c.embedding.family = "bernoulli";
+  Trainer s(env.spec(), c, 8);
+  s.train(env, kFull);
+  {
+    Trainer first(env.spec(), c, 8);
+    first.train(env, kHalf);
+    saveTrainerCheckpoint(first, dir / "ck.bin", true);
+  }
+  Trainer second(env.spec(), c, 8);
+  loadTrainerCheckpoint(second, dir / "ck.bin");
+  second.train(env, kFull);
+  expectSameState(s, second);
+  EXPECT_TRUE((s.learner().embeddingParams().array() == second.learner().embeddingParams().array()).all());
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace skillspace::agent

@@ -48,10 +48,10 @@ TEST(Transfer, NloptSearchReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
   }
 }
 
-// DISABLED: not reached within a test-sized budget. Measured (pre-training 40k steps, 8000 low-level
-// transfer steps, 30 evaluation episodes): R_ref 9.37, tol 1.94; curve 2.80, 0.00, 6.87, 2.20, 0.00 at
-// 0/2k/4k/6k/8k steps. The check is kept as written; enable it with a larger budget to study it.
-TEST(TransferSlow, DISABLED_TheHighLevelPolicyReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
+// Was DISABLED while the high-level learner acted on raw z (curve 2.80, 0.00, 6.87, 2.20, 0.00 at 0/2k/4k/6k/8k
+// steps against R_ref 9.37); with the action normalized to [-1, 1]^d (agent/transfer.h) the same budget ends
+// at 13.1 (seed 5; seeds 6 and 7: 10.1 and 13.6; RESULTS.md, "High-level transfer").
+TEST(TransferSlow, TheHighLevelPolicyReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
   const Pretrained& p = pretrained(kPretrainSteps);
   const auto l = loadSkillLearner(p.embedding);
   dynamics::PointMass four(pointMass("four-directions"));

@@ -137,5 +137,60 @@ TEST(Transfer, TaskIdAndFlatMethodsRun) {
   EXPECT_GE(f.curve.back().env_steps, 1000);
 }
 
+// The high-level learner acts in [-1, 1]^d; the environment maps u to z in the box (and clips beyond it).
+TEST(Transfer, TheHighLevelActionIsTheBoxNormalizedToPlusMinusOne) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  const auto l = loadSkillLearner(p.embedding);
+  dynamics::PointMass diag(pointMass("diagonal"));
+  const EmbeddingBox box = transferBox(*l, 3.0);
+  TransferEnvironment env(diag, FrozenSkill(*l), makeObservationMap({}, 4, 4), box, 1);
+  const int d = static_cast<int>(box.lower.size());
+  EXPECT_EQ(env.spec().action_low, Eigen::VectorXd::Constant(d, -1.0));
+  EXPECT_EQ(env.spec().action_high, Eigen::VectorXd::Constant(d, 1.0));
+  EXPECT_TRUE(env.latentFromAction(Eigen::VectorXd::Constant(d, -1.0)).isApprox(box.lower));
+  EXPECT_TRUE(env.latentFromAction(Eigen::VectorXd::Constant(d, 1.0)).isApprox(box.upper));
+  EXPECT_TRUE(env.latentFromAction(Eigen::VectorXd::Constant(d, 7.0)).isApprox(box.upper));  // clipped
+  const Eigen::VectorXd z = 0.25 * box.lower + 0.75 * box.upper;
+  EXPECT_TRUE(env.latentFromAction(env.actionFromLatent(z)).isApprox(z));
+  EXPECT_NEAR(env.actionFromLatent(z)[0], 0.5, 1e-12);
+  // the z the frozen policy acts with is the mapped one, and a clipped action is counted
+  Rng rng(4);
+  env.setRecording(true);
+  env.reset(0, rng);
+  env.step(Eigen::VectorXd::Constant(d, 0.5));
+  env.step(Eigen::VectorXd::Constant(d, 3.0));
+  EXPECT_TRUE(env.trace().z.col(0).isApprox(env.latentFromAction(Eigen::VectorXd::Constant(d, 0.5))));
+  EXPECT_TRUE(env.trace().z.col(1).isApprox(box.upper));
+  EXPECT_EQ(env.counters().clipped_steps, 1);
+}
+
+// A Bernoulli embedding transfers the same way: the box is [0, 1]^d and the frozen policy stays frozen.
+TEST(Transfer, ABernoulliEmbeddingTransfersOverTheUnitBox) {
+  const fs::path dir = fs::temp_directory_path() / ("skillspace_transfer_bernoulli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  dynamics::PointMass four(pointMass("four-directions"));
+  LearnerConfig c = pretrainConfig("embedding");
+  c.embedding.family = "bernoulli";
+  Trainer t(four.spec(), c, 3);
+  t.train(four, 1500);
+  saveTrainerCheckpoint(t, dir / "bernoulli.bin", false);
+  const auto before = loadSkillLearner(dir / "bernoulli.bin");
+  dynamics::PointMass diag(pointMass("diagonal"));
+  TransferRun run(smallTransfer("embedding", dir / "bernoulli.bin"), diag, 2);
+  const int d = before->zSize();
+  EXPECT_EQ(run.box().lower, Eigen::VectorXd::Zero(d));
+  EXPECT_EQ(run.box().upper, Eigen::VectorXd::Ones(d));
+  const TransferResult res = run.run();
+  EXPECT_EQ(res.curve.size(), 3u);
+  EXPECT_TRUE((before->policyNet().params().array() == run.pretrained()->policyNet().params().array()).all());
+  Rng rng(5);
+  const TransferTrace tr = run.traceEpisode(rng);
+  ASSERT_EQ(tr.z.rows(), d);
+  ASSERT_GT(tr.z.cols(), 0);
+  EXPECT_GE(tr.z.minCoeff(), 0.0);
+  EXPECT_LE(tr.z.maxCoeff(), 1.0);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace skillspace::agent
