@@ -6,11 +6,13 @@
 #include <set>
 #include <sstream>
 
+#include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
 #include "analysis/aggregate.h"
 #include "analysis/embedding_kl.h"
 #include "analysis/goal_coverage.h"
 #include "analysis/inference_error.h"
+#include "experiments/resume.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 #include "reports/figures.h"
@@ -68,6 +70,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     config_ = c;
   }
 
+  // One unit per variant × seed (experiments/resume.h), checkpointed at every evaluation boundary.
   void run(RunContext& ctx) override {
     const auto& c = config_;
     dynamics::PointMass probe(c.env);
@@ -76,14 +79,17 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     std::vector<std::string> traj_header = {"study", "variant", "seed", "task", "rollout"};
     for (int k = 0; k < dz; ++k) traj_header.push_back("z" + std::to_string(k));
     for (const char* h : {"t", "x", "y"}) traj_header.push_back(h);
-    reports::CsvWriter returns(ctx.dir / "returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"});
-    reports::CsvWriter kl(ctx.dir / "kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"});
-    reports::CsvWriter inference(ctx.dir / "inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"});
-    reports::CsvWriter trajectories(ctx.dir / "trajectories.csv", traj_header);
-    reports::CsvWriter coverage(ctx.dir / "coverage.csv", {"study", "variant", "seed", "goal", "fraction"});
-    reports::CsvWriter training(ctx.dir / "training.csv",
-                                {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q",
-                                 "mean_c", "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"});
+    const CsvSchema schema = {
+        {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
+        {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
+        {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"}},
+        {"trajectories.csv", traj_header},
+        {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
+        {"training.csv",
+         {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
+          "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"}}};
+    RunUnits units(ctx.dir, ctx.resume);
+    std::vector<UnitRows> rows;
 
     const auto layout = dynamics::makeTaskLayout(c.env);
     std::vector<analysis::GoalRegion> goals;
@@ -99,6 +105,15 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
         lc.actor.threads = ctx.threads;
       }
       for (int seed : ctx.seeds) {
+        const std::string unit = variant + "-seed" + std::to_string(seed);
+        UnitRows& out = rows.emplace_back(schema);
+        const agent::Checkpoint* saved = units.find(unit);
+        if (saved) out.load(*saved);
+        if (units.isDone(unit)) {
+          base += per_run;
+          progress.set(base);
+          continue;
+        }
         dynamics::PointMass env(c.env), eval_env(c.env);
         agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
         Rng eval_rng(static_cast<std::uint64_t>(seed) * 7919u + 17u);
@@ -108,36 +123,47 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
             std::vector<double> r;
             for (int e = 0; e < c.eval_episodes; ++e) r.push_back(trainer.runEpisode(eval_env, task, eval_rng).episode_return);
             const auto a = analysis::aggregate(r);
-            returns.row({study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
+            out.row("returns.csv", {study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
           }
         };
         auto on_metrics = [&](const agent::TrainMetrics& m) {
           const double h = m.embedding_entropy.size() ? m.embedding_entropy.mean() : NAN;
-          training.row({study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
-                        m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
-                        (long long)m.skipped_updates, h});
+          out.row("training.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
+                                   m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
+                                   (long long)m.skipped_updates, h});
           if (!trainer.learner().config().hasLatent()) return;
           analysis::EmbeddingParams p = embeddingParams(trainer.learner());
           const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
           for (int i = 0; i < K.rows(); ++i)
             for (int j = 0; j < K.cols(); ++j)
-              if (i != j) kl.row({study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
+              if (i != j) out.row("kl.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
         };
         auto on_progress = [&](std::int64_t steps, std::int64_t) { progress.set(base + steps); };
-        evaluate(0);
-        for (std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);; target = std::min(target + c.eval_period, per_run)) {
+        // The evaluation boundaries: min(P, N), min(2P, N), ..., N; a checkpoint after each but the last.
+        std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);
+        if (saved) {
+          agent::restoreTrainer(trainer, *saved);
+          saved->getRng("study/eval_rng", eval_rng);
+          target = std::min<std::int64_t>(saved->getInt("study/eval_target") + c.eval_period, per_run);
+        } else {
+          evaluate(0);
+        }
+        for (;; target = std::min(target + c.eval_period, per_run)) {
           trainer.train(env, target, on_metrics, on_progress);
           evaluate(trainer.envSteps());
           if (target >= per_run) break;
+          agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
+          ck.putRng("study/eval_rng", eval_rng);
+          ck.putInt("study/eval_target", target);
+          units.save(unit, std::move(ck), out, false);
         }
-        finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, trajectories, inference, coverage);
+        finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
+        units.save(unit, agent::Checkpoint{}, out, true);
         base += per_run;
         progress.set(base);
       }
     }
-    for (auto* w : {&returns, &kl, &inference, &trajectories, &coverage, &training}) w->close();
-    for (const char* f : {"returns.csv", "kl.csv", "inference_error.csv", "trajectories.csv", "coverage.csv", "training.csv"})
-      ctx.outputs.push_back(f);
+    writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 
@@ -174,7 +200,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
 
   void finalRollouts(agent::Trainer& trainer, dynamics::PointMass& env, Rng& rng, const std::string& study,
                      const std::string& variant, int seed, int T, const std::vector<analysis::GoalRegion>& goals,
-                     reports::CsvWriter& trajectories, reports::CsvWriter& inference, reports::CsvWriter& coverage) {
+                     UnitRows& out) {
     const auto& c = config_;
     const auto& learner = trainer.learner();
     const int H = learner.config().inference.history;
@@ -195,7 +221,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
           row.push_back((long long)t);
           row.push_back(double(s[0]));
           row.push_back(double(s[1]));
-          trajectories.row(row);
+          out.row("trajectories.csv", row);
         }
         ends.emplace_back(ep.final_observation[0], ep.final_observation[1]);
         if (!learner.config().hasLatent()) continue;
@@ -204,12 +230,12 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
           inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
         const auto err = analysis::calcInferenceError(inferred, z.cast<double>());
         for (int i = 0; i < steps; ++i)
-          inference.row({study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i]});
+          out.row("inference_error.csv", {study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i]});
       }
     }
     const auto cov = analysis::calcCoverage(ends, goals, c.coverage_min_fraction);
-    for (std::size_t g = 0; g < goals.size(); ++g) coverage.row({study, variant, (long long)seed, (long long)g, cov.fraction[g]});
-    coverage.row({study, variant, (long long)seed, (long long)-1, cov.none_fraction});
+    for (std::size_t g = 0; g < goals.size(); ++g) out.row("coverage.csv", {study, variant, (long long)seed, (long long)g, cov.fraction[g]});
+    out.row("coverage.csv", {study, variant, (long long)seed, (long long)-1, cov.none_fraction});
   }
 
   StudyText text_;

@@ -9,6 +9,7 @@
 #include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
 #include "analysis/aggregate.h"
+#include "experiments/resume.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 #include "reports/figures.h"
@@ -40,6 +41,9 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     return "section 5 on the point mass: pre-train on four directions, transfer to a diagonal goal and a goal sequence";
   }
 
+  // Units (experiments/resume.h), per seed: "pretrain-<variant>-seed<s>" for each pre-training variant,
+  // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>", whose
+  // state is only its rows once finished (an unfinished transfer is rerun from its start).
   void run(RunContext& ctx) override {
     const auto& c = config_;
     std::set<std::string> variants;
@@ -48,26 +52,52 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     const std::int64_t total =
         std::int64_t(ctx.seeds.size()) * (std::int64_t(variants.size()) * c.pretrain_steps +
                                           std::int64_t(c.tasks.size() * c.methods.size()) * c.transfer.env_steps);
-    reports::Progress progress(name(), total, ctx.quiet, *ctx.log);
-    std::int64_t base = 0;
-    std::filesystem::create_directories(ctx.dir / "checkpoints");
-
-    reports::CsvWriter curves(ctx.dir / "transfer.csv", {"study", "task", "method", "seed", "env_steps", "return_mean"});
-    reports::CsvWriter pre(ctx.dir / "pretrain.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean"});
     std::vector<std::string> zh = {"study", "task", "method", "seed", "step"};
     for (int k = 0; k < 4; ++k) zh.push_back("z" + std::to_string(k));  // z (d ≤ 4) or task vector (T = 4)
     for (const char* h : {"x", "y", "reward"}) zh.push_back(h);
-    reports::CsvWriter ztrace(ctx.dir / "z_trace.csv", zh);
     std::vector<std::string> nh = {"study", "task", "seed", "evaluations", "episodes", "search_return", "fresh_return"};
     for (int k = 0; k < c.pretrain.embedding.z_size; ++k) nh.push_back("z" + std::to_string(k));
-    reports::CsvWriter nlopt(ctx.dir / "nlopt_search.csv", nh);
+    const CsvSchema schema = {{"transfer.csv", {"study", "task", "method", "seed", "env_steps", "return_mean"}},
+                              {"pretrain.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean"}},
+                              {"z_trace.csv", zh},
+                              {"nlopt_search.csv", nh}};
+    RunUnits units(ctx.dir, ctx.resume);
+    std::vector<UnitRows> rows;
+    auto checkpointPath = [&](const std::string& variant, int seed) {
+      return ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
+    };
+    // A finished pre-training's learner comes from its checkpoints/ file: read them all before running
+    // anything, so that a corrupt one is refused (exit 2) before any work.
+    std::map<std::pair<std::string, int>, std::unique_ptr<agent::SkillLearner>> finished;
+    for (int seed : ctx.seeds)
+      for (const auto& variant : variants)
+        if (units.isDone("pretrain-" + variant + "-seed" + std::to_string(seed))) try {
+            finished[{variant, seed}] = agent::loadSkillLearner(checkpointPath(variant, seed));
+          } catch (const agent::CheckpointError& e) {
+            throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: rerun the study with --force");
+          }
 
+    reports::Progress progress(name(), total, ctx.quiet, *ctx.log);
+    std::int64_t base = 0;
+    std::filesystem::create_directories(ctx.dir / "checkpoints");
     for (int seed : ctx.seeds) {
       // Pre-training on four-directions, one learner per variant the methods need.
       std::map<std::string, std::unique_ptr<agent::SkillLearner>> pretrained;
       dynamics::PointMassConfig pre_env_config = c.env;
       pre_env_config.task_set = "four-directions";
       for (const auto& variant : variants) {
+        const std::string unit = "pretrain-" + variant + "-seed" + std::to_string(seed);
+        const auto path = checkpointPath(variant, seed);
+        UnitRows& out = rows.emplace_back(schema);
+        const agent::Checkpoint* saved = units.find(unit);
+        if (saved) out.load(*saved);
+        ctx.outputs.push_back("checkpoints/" + path.filename().string());
+        base += c.pretrain_steps;
+        if (units.isDone(unit)) {
+          pretrained[variant] = std::move(finished.at({variant, seed}));
+          progress.set(base);
+          continue;
+        }
         dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
         agent::LearnerConfig lc = c.pretrain;
         lc.variant = variant;
@@ -76,18 +106,30 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
           lc.actor.threads = ctx.threads;
         }
         agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
-        trainer.train(env, c.pretrain_steps, {}, [&](std::int64_t s, std::int64_t) { progress.set(base + s); });
+        // train() in chunks of checkpoint_period steps learns exactly as one call (agent/learner_checkpoint.h).
+        std::int64_t target = std::min<std::int64_t>(c.checkpoint_period, c.pretrain_steps);
+        if (saved) {
+          agent::restoreTrainer(trainer, *saved);
+          target = std::min<std::int64_t>(saved->getInt("study/pretrain_target") + c.checkpoint_period, c.pretrain_steps);
+        }
+        const std::int64_t unit_base = base - c.pretrain_steps;
+        for (;; target = std::min<std::int64_t>(target + c.checkpoint_period, c.pretrain_steps)) {
+          trainer.train(env, target, {}, [&](std::int64_t s, std::int64_t) { progress.set(unit_base + s); });
+          if (target >= c.pretrain_steps) break;
+          agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
+          ck.putInt("study/pretrain_target", target);
+          units.save(unit, std::move(ck), out, false);
+        }
         Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
         for (int task = 0; task < env.spec().task_count; ++task) {
           double r = 0;
           for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
-          pre.row({name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
+          out.row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
         }
-        const auto path = ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
         agent::saveTrainerCheckpoint(trainer, path, false);
-        ctx.outputs.push_back("checkpoints/" + path.filename().string());
         pretrained[variant] = agent::loadSkillLearner(path);
-        base += c.pretrain_steps;
+        units.save(unit, agent::Checkpoint{}, out, true);
+        progress.set(base);
       }
       // Transfer.
       for (const auto& task : c.tasks) {
@@ -95,42 +137,21 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         env_config.task_set = task;
         dynamics::PointMass new_task(env_config);
         for (const auto& method : c.methods) {
-          agent::TransferConfig tc = c.transfer;
-          tc.method = method;
-          const std::string variant = pretrainVariant(method);
-          std::unique_ptr<agent::TransferRun> run;
-          if (variant.empty()) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
-          else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained.at(variant), static_cast<std::uint64_t>(seed));
-          const auto result = run->run(
-              [&](const agent::TransferCurvePoint& p) {
-                curves.row({name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
-              },
-              [&](std::int64_t s, std::int64_t) { progress.set(base + std::min<std::int64_t>(s, tc.env_steps)); });
-          if (result.search) {
-            std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
-                                                  (long long)result.search->episodes, result.search->search_return,
-                                                  result.search->fresh_return};
-            for (int k = 0; k < c.pretrain.embedding.z_size; ++k)
-              row.push_back(k < result.search->best.size() ? result.search->best[k] : NAN);
-            nlopt.row(row);
+          const std::string unit = "transfer-" + task + "-" + method + "-seed" + std::to_string(seed);
+          UnitRows& out = rows.emplace_back(schema);
+          base += c.transfer.env_steps;
+          if (units.isDone(unit)) {
+            out.load(*units.find(unit));
+            progress.set(base);
+            continue;
           }
-          Rng trace_rng(static_cast<std::uint64_t>(seed) * 15485863u + 7);
-          const agent::TransferTrace tr = run->traceEpisode(trace_rng);
-          for (int j = 0; j < tr.observations.cols(); ++j) {
-            std::vector<reports::CsvValue> row = {name(), task, method, (long long)seed, (long long)j};
-            for (int k = 0; k < 4; ++k) row.push_back(k < tr.z.rows() ? tr.z(k, j) : NAN);
-            row.push_back(tr.observations(0, j));
-            row.push_back(tr.observations(1, j));
-            row.push_back(tr.rewards[j]);
-            ztrace.row(row);
-          }
-          base += tc.env_steps;
+          transferUnit(task, method, seed, new_task, pretrained, out, progress, base - c.transfer.env_steps);
+          units.save(unit, agent::Checkpoint{}, out, true);
           progress.set(base);
         }
       }
     }
-    for (auto* w : {&curves, &pre, &ztrace, &nlopt}) w->close();
-    for (const char* f : {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv"}) ctx.outputs.push_back(f);
+    writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 
@@ -207,6 +228,43 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
       for (const auto& f : reports::renderFigure(dir, "transfer_" + task, g.str())) written.push_back(f);
     }
     return written;
+  }
+
+ private:
+  // One transfer run from its start: its learning curve, search result and trace into `out`.
+  void transferUnit(const std::string& task, const std::string& method, int seed, const dynamics::PointMass& new_task,
+                    const std::map<std::string, std::unique_ptr<agent::SkillLearner>>& pretrained, UnitRows& out,
+                    reports::Progress& progress, std::int64_t base) {
+    const auto& c = config_;
+    agent::TransferConfig tc = c.transfer;
+    tc.method = method;
+    const std::string variant = pretrainVariant(method);
+    std::unique_ptr<agent::TransferRun> run;
+    if (variant.empty()) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
+    else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained.at(variant), static_cast<std::uint64_t>(seed));
+    const auto result = run->run(
+        [&](const agent::TransferCurvePoint& p) {
+          out.row("transfer.csv", {name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
+        },
+        [&](std::int64_t s, std::int64_t) { progress.set(base + std::min<std::int64_t>(s, tc.env_steps)); });
+    if (result.search) {
+      std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
+                                            (long long)result.search->episodes, result.search->search_return,
+                                            result.search->fresh_return};
+      for (int k = 0; k < c.pretrain.embedding.z_size; ++k)
+        row.push_back(k < result.search->best.size() ? result.search->best[k] : NAN);
+      out.row("nlopt_search.csv", row);
+    }
+    Rng trace_rng(static_cast<std::uint64_t>(seed) * 15485863u + 7);
+    const agent::TransferTrace tr = run->traceEpisode(trace_rng);
+    for (int j = 0; j < tr.observations.cols(); ++j) {
+      std::vector<reports::CsvValue> row = {name(), task, method, (long long)seed, (long long)j};
+      for (int k = 0; k < 4; ++k) row.push_back(k < tr.z.rows() ? tr.z(k, j) : NAN);
+      row.push_back(tr.observations(0, j));
+      row.push_back(tr.observations(1, j));
+      row.push_back(tr.rewards[j]);
+      out.row("z_trace.csv", row);
+    }
   }
 };
 

@@ -21,6 +21,7 @@ struct PointMassTransferConfig {
   std::string study = "pointmass-transfer";
   std::vector<int> seeds = {0, 1, 2};
   int pretrain_steps = 20000;  // environment steps of each pre-training run (four-directions)
+  int checkpoint_period = 5000;  // environment steps of pre-training between checkpoints (--resume)
   std::vector<std::string> tasks = {"diagonal", "sequence"};
   std::vector<std::string> methods = {"embedding", "no-kl", "task-id", "flat", "nlopt-search"};
   double target_return = 10.0;  // "environment steps to reach a fixed return": the first evaluation ≥ this
@@ -33,6 +34,7 @@ struct PointMassTransferConfig {
     v.field("study", study, {"pointmass-transfer"});
     v.field("seeds", seeds, 0, 1000000);
     v.field("pretrain_steps", pretrain_steps, 1, 100000000);
+    v.field("checkpoint_period", checkpoint_period, 1, 100000000);
     v.field("tasks", tasks, {"diagonal", "sequence"});
     v.field("methods", methods, {"embedding", "no-kl", "task-id", "flat", "nlopt-search"});
     v.field("target_return", target_return, -1e9, 1e9);

@@ -19,6 +19,8 @@ struct RunContext {
   std::vector<int> seeds;
   int threads = 1;
   bool quiet = false;
+  // --resume: continue the run from its units/ checkpoints (experiments/resume.h); false: a fresh run.
+  bool resume = false;
   std::ostream* log = nullptr;         // where progress and notes go (stderr at the CLI)
   std::vector<std::string> outputs;    // files written, relative to dir (for the manifest)
 };

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <ostream>
 
+#include "experiments/resume.h"
 #include "reports/atomic_file.h"
 #include "reports/run_directory.h"
 
@@ -17,24 +18,44 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
     return "the didactic suite: multigoal, duplicate-tasks and two-goal, all variants (the main job)";
   }
 
+  // Each study is a complete run directory of its own. On --resume a study whose manifest says success is
+  // kept as it is, an unfinished one continues from its units/ checkpoints (experiments/resume.h).
   void run(RunContext& ctx) override {
     for (const auto& s : config_.studies) {
-      auto study = makeStudy(s);
-      study->configure(parseToml(defaultConfigText(s), "experiments/configs/" + s + ".toml"));
-      study->setSeeds(ctx.seeds);
       const auto dir = ctx.dir / s;
-      reports::prepareRunDirectory(dir, true);
+      const bool resume = ctx.resume && std::filesystem::exists(dir / "config.toml") &&
+                          std::filesystem::exists(dir / "manifest.json");
+      ResumableManifest rm;
+      if (resume) {
+        rm = readResumableManifest(dir);
+        if (rm.manifest.status == "success") {
+          for (const auto& f : rm.manifest.outputs) ctx.outputs.push_back(s + "/" + f);
+          if (!ctx.quiet) *ctx.log << s << ": already complete, kept (" << (dir / "summary.md").string() << ")\n";
+          continue;
+        }
+      }
+      auto study = makeStudy(s);
+      if (resume) {
+        const auto config = dir / "config.toml";
+        study->configure(parseToml(reports::readFile(config), config.string()));
+        rm.resumed.push_back(reports::nowIso8601());
+      } else {
+        study->configure(parseToml(defaultConfigText(s), "experiments/configs/" + s + ".toml"));
+        reports::prepareRunDirectory(dir, true);
+      }
+      study->setSeeds(ctx.seeds);
       reports::writeFileAtomic(dir / "config.toml", study->resolvedConfig());
-      reports::RunManifest m;
+      reports::RunManifest& m = rm.manifest;
       m.study = s;
       m.seeds = ctx.seeds;
       m.threads = ctx.threads;
       m.command_line = "part of the didactic suite in " + ctx.dir.string();
-      m.start_time = reports::nowIso8601();
+      if (!resume) m.start_time = reports::nowIso8601();
       m.status = "running";
-      reports::writeManifest(dir, m);
+      writeResumableManifest(dir, rm);
       RunContext sub = ctx;
       sub.dir = dir;
+      sub.resume = resume;
       sub.outputs = {"config.toml", "manifest.json"};
       const auto t0 = std::chrono::steady_clock::now();
       study->run(sub);
@@ -42,7 +63,8 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
       m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       m.status = "success";
       m.outputs = sub.outputs;
-      reports::writeManifest(dir, m);
+      writeResumableManifest(dir, rm);
+      RunUnits::remove(dir);
       for (const auto& f : sub.outputs) ctx.outputs.push_back(s + "/" + f);
       if (!ctx.quiet) *ctx.log << s << ": " << (dir / "summary.md").string() << " (" << m.wall_seconds << " s)\n";
     }

@@ -1,0 +1,144 @@
+#include "experiments/resume.h"
+
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "experiments/config_io.h"
+#include "reports/atomic_file.h"
+
+namespace skillspace::experiments {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The testing hook: SKILLSPACE_STOP_AFTER_CHECKPOINTS=N (0 or unset: never stop).
+void countCheckpointForStopHook() {
+  static const long stop_after = [] {
+    const char* s = std::getenv("SKILLSPACE_STOP_AFTER_CHECKPOINTS");
+    return s ? std::strtol(s, nullptr, 10) : 0L;
+  }();
+  static long written = 0;
+  if (stop_after > 0 && ++written >= stop_after) std::_Exit(kStoppedExitCode);
+}
+
+const std::string kRowsPrefix = "study/rows/";
+
+}  // namespace
+
+std::string csvLine(const std::vector<reports::CsvValue>& values) {
+  std::string line;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i) line += ',';
+    const reports::CsvValue& v = values[i];
+    if (auto* s = std::get_if<std::string>(&v)) line += reports::quoteCsvField(*s);
+    else if (auto* n = std::get_if<long long>(&v)) line += std::to_string(*n);
+    else line += reports::formatNumber(std::get<double>(v));
+  }
+  return line + '\n';
+}
+
+void UnitRows::row(const std::string& file, const std::vector<reports::CsvValue>& values) {
+  for (const auto& [name, header] : *schema_)
+    if (name == file) {
+      if (values.size() != header.size())
+        throw std::logic_error("UnitRows: row of " + std::to_string(values.size()) + " values for " +
+                               std::to_string(header.size()) + " columns in " + file);
+      text_[file] += csvLine(values);
+      return;
+    }
+  throw std::logic_error("UnitRows: " + file + " is not a file of the study");
+}
+
+const std::string& UnitRows::text(const std::string& file) const {
+  static const std::string empty;
+  auto it = text_.find(file);
+  return it == text_.end() ? empty : it->second;
+}
+
+void UnitRows::save(agent::Checkpoint& ck) const {
+  for (const auto& [file, header] : *schema_) ck.putBytes(kRowsPrefix + file, text(file));
+}
+
+void UnitRows::load(const agent::Checkpoint& ck) {
+  text_.clear();
+  for (const auto& [file, header] : *schema_)
+    if (ck.has(kRowsPrefix + file)) text_[file] = ck.getBytes(kRowsPrefix + file);
+}
+
+void writeUnitCsvs(const fs::path& dir, const CsvSchema& schema, const std::vector<UnitRows>& units,
+                   std::vector<std::string>& outputs) {
+  for (const auto& [file, header] : schema) {
+    std::string text = csvLine(std::vector<reports::CsvValue>(header.begin(), header.end()));
+    for (const auto& u : units) text += u.text(file);
+    reports::writeFileAtomic(dir / file, text);
+    outputs.push_back(file);
+  }
+}
+
+RunUnits::RunUnits(const fs::path& run_dir, bool resume) : dir_(directory(run_dir)) {
+  if (!resume) {
+    remove(run_dir);
+    return;
+  }
+  if (!fs::is_directory(dir_)) return;
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    if (entry.path().extension() != ".ckpt") continue;  // a stale "<unit>.ckpt.tmp" of a crash is ignored
+    try {
+      saved_.emplace(entry.path().stem().string(), agent::Checkpoint::read(entry.path().string()));
+    } catch (const agent::CheckpointError& e) {
+      throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: delete " +
+                        entry.path().string() + " to rerun its unit from the start, or rerun the whole study with --force");
+    }
+  }
+}
+
+const agent::Checkpoint* RunUnits::find(const std::string& unit) const {
+  auto it = saved_.find(unit);
+  return it == saved_.end() ? nullptr : &it->second;
+}
+
+bool RunUnits::isDone(const std::string& unit) const {
+  const agent::Checkpoint* ck = find(unit);
+  return ck && ck->has("study/done") && ck->getInt("study/done") == 1;
+}
+
+void RunUnits::save(const std::string& unit, agent::Checkpoint ck, const UnitRows& rows, bool done) {
+  fs::create_directories(dir_);
+  rows.save(ck);
+  ck.putInt("study/done", done ? 1 : 0);
+  ck.write((dir_ / (unit + ".ckpt")).string());
+  countCheckpointForStopHook();
+}
+
+void RunUnits::remove(const fs::path& run_dir) { fs::remove_all(directory(run_dir)); }
+
+void checkUnitCheckpoints(const fs::path& run_dir) {
+  RunUnits top(run_dir, true);
+  for (const auto& sub : fs::directory_iterator(run_dir))
+    if (sub.is_directory() && fs::is_directory(RunUnits::directory(sub.path()))) RunUnits check(sub.path(), true);
+}
+
+ResumableManifest readResumableManifest(const fs::path& dir) {
+  const fs::path path = dir / "manifest.json";
+  ResumableManifest m;
+  try {
+    const std::string text = reports::readFile(path);
+    m.manifest = reports::manifestFromJson(text, path.string());
+    const auto j = nlohmann::json::parse(text);
+    m.resumed = j.value("resumed", std::vector<std::string>{});
+  } catch (const std::exception& e) {
+    throw ConfigError(std::string(e.what()) + "; " + dir.string() + " holds no readable run manifest");
+  }
+  return m;
+}
+
+void writeResumableManifest(const fs::path& dir, const ResumableManifest& m) {
+  if (m.resumed.empty()) return reports::writeManifest(dir, m.manifest);
+  auto j = nlohmann::ordered_json::parse(reports::toJson(m.manifest));
+  j["resumed"] = m.resumed;
+  reports::writeFileAtomic(dir / "manifest.json", j.dump(2) + "\n");
+}
+
+}  // namespace skillspace::experiments
