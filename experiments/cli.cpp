@@ -6,8 +6,10 @@
 #include <iostream>
 
 #include "dynamics/render.h"
+#include "experiments/aggregate_runs.h"
 #include "experiments/bench.h"
 #include "experiments/config_io.h"
+#include "experiments/resume.h"
 #include "experiments/study.h"
 #include "reports/atomic_file.h"
 #include "reports/run_directory.h"
@@ -56,6 +58,7 @@ struct RunArgs {
   int threads = 1;
   bool quiet = false;
   bool force = false;
+  std::string resume;  // --resume RUN_DIR
 };
 
 // Loads the config table: a study name (its embedded defaults) or a TOML file.
@@ -87,7 +90,84 @@ std::string joinArgs(int argc, char** argv) {
   return s;
 }
 
-int doRun(const RunArgs& a, const std::string& command_line) {
+// Runs `study` into `dir` (config.toml already written) under the manifest `rm`, which it keeps up to date:
+// status running, then success or failed. After success the units/ checkpoints are removed.
+int executeRun(Study& study, const fs::path& dir, ResumableManifest& rm, const RunArgs& a, bool resume) {
+  reports::RunManifest& m = rm.manifest;
+  m.status = "running";
+  m.end_time.clear();
+  writeResumableManifest(dir, rm);
+
+  RunContext ctx;
+  ctx.dir = dir;
+  ctx.seeds = study.seeds();
+  ctx.threads = m.threads;
+  ctx.quiet = a.quiet;
+  ctx.resume = resume;
+  ctx.log = &std::cerr;
+  ctx.outputs = {"config.toml", "manifest.json"};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto finish = [&](const std::string& status) {
+    m.end_time = reports::nowIso8601();
+    m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    m.status = status;
+    m.outputs = ctx.outputs;
+    writeResumableManifest(dir, rm);
+  };
+  try {
+    study.run(ctx);
+  } catch (const std::exception& e) {
+    finish(std::string("failed: ") + e.what());
+    throw;
+  }
+  finish("success");
+  RunUnits::remove(dir);  // (the didactic suite removes its studies' own after each)
+  if (!a.quiet) std::cerr << m.study << ": done in " << m.wall_seconds << " s; outputs in " << dir.string() << "\n";
+  std::cout << (dir / "summary.md").string() << "\n";
+  return 0;
+}
+
+// `skillspace run --resume DIR`: the run in DIR continued with its own config.toml and thread count.
+int doResume(const RunArgs& a, bool threads_given) {
+  const fs::path dir(a.resume);
+  const std::string how = "; pass the --out directory of an earlier `skillspace run`";
+  if (!fs::is_directory(dir)) throw ConfigError("--resume " + a.resume + ": no such directory" + how);
+  if (!fs::exists(dir / "config.toml"))
+    throw ConfigError("--resume " + a.resume + ": no config.toml in it, so it holds no run to resume" + how);
+  if (!fs::exists(dir / "manifest.json"))
+    throw ConfigError("--resume " + a.resume + ": no manifest.json in it, so it holds no run to resume" + how);
+  if (!a.sets.empty() || !a.seeds.empty())
+    throw ConfigError("--resume continues the run with its own config (" + (dir / "config.toml").string() +
+                      "); --set and --seeds cannot change it: drop them, or start a new run with another --out");
+  if (!a.out.empty() || a.force)
+    throw ConfigError("--resume " + a.resume + " writes into that directory; drop --out and --force");
+  ResumableManifest rm = readResumableManifest(dir);
+  if (rm.manifest.status == "success") {
+    std::cerr << "skillspace: " << dir.string() << " is already complete (manifest.json says success); nothing to do\n";
+    std::cout << (dir / "summary.md").string() << "\n";
+    return 0;
+  }
+  std::string study_name;
+  toml::table table = loadTable((dir / "config.toml").string(), study_name);
+  if (!a.target.empty() && a.target != study_name &&
+      !(fs::exists(a.target) && fs::equivalent(a.target, dir / "config.toml")))
+    throw ConfigError("--resume " + a.resume + " holds a run of " + study_name + ", not " + a.target +
+                      "; drop the STUDY argument (the run's own config.toml is used)");
+  if (threads_given && a.threads != rm.manifest.threads)
+    throw ConfigError("--resume " + a.resume + " was run with --threads " + std::to_string(rm.manifest.threads) +
+                      ", got --threads " + std::to_string(a.threads) + "; drop --threads or pass the same");
+  auto study = makeStudy(study_name);
+  study->configure(table);
+  checkUnitCheckpoints(dir);  // a corrupt checkpoint is refused before anything is written
+  rm.resumed.push_back(reports::nowIso8601());
+  if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (" << rm.resumed.size() << ". resume)\n";
+  return executeRun(*study, dir, rm, a, true);
+}
+
+int doRun(const RunArgs& a, const std::string& command_line, bool threads_given) {
+  if (!a.resume.empty()) return doResume(a, threads_given);
+  if (a.target.empty())
+    throw ConfigError("run: name a STUDY (see `skillspace list`) or a FILE.toml, or pass --resume RUN_DIR to continue a run");
   std::string study_name;
   toml::table table = loadTable(a.target, study_name);
   for (const auto& s : a.sets) applyOverride(table, s);
@@ -102,7 +182,8 @@ int doRun(const RunArgs& a, const std::string& command_line) {
                            "# Resolved config of this run: `skillspace run " + (dir / "config.toml").string() +
                                "` repeats it.\n" + study->resolvedConfig());
 
-  reports::RunManifest m;
+  ResumableManifest rm;
+  reports::RunManifest& m = rm.manifest;
   m.study = study_name;
   m.skillspace_version = SKILLSPACE_VERSION;
   m.git_revision = SKILLSPACE_GIT_REVISION;
@@ -112,40 +193,21 @@ int doRun(const RunArgs& a, const std::string& command_line) {
   m.cpu_model = reports::readCpuModel();
   m.hostname = reports::readHostname();
   m.start_time = reports::nowIso8601();
-  m.status = "running";
-  reports::writeManifest(dir, m);
-
-  RunContext ctx;
-  ctx.dir = dir;
-  ctx.seeds = study->seeds();
-  ctx.threads = a.threads;
-  ctx.quiet = a.quiet;
-  ctx.log = &std::cerr;
-  ctx.outputs = {"config.toml", "manifest.json"};
-  const auto t0 = std::chrono::steady_clock::now();
-  auto finish = [&](const std::string& status) {
-    m.end_time = reports::nowIso8601();
-    m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    m.status = status;
-    m.outputs = ctx.outputs;
-    reports::writeManifest(dir, m);
-  };
-  try {
-    study->run(ctx);
-  } catch (const std::exception& e) {
-    finish(std::string("failed: ") + e.what());
-    throw;
-  }
-  finish("success");
-  if (!a.quiet) std::cerr << study_name << ": done in " << m.wall_seconds << " s; outputs in " << dir.string() << "\n";
-  std::cout << (dir / "summary.md").string() << "\n";
-  return 0;
+  return executeRun(*study, dir, rm, a, false);
 }
 
+// `skillspace report DIR`: one run directory, or the OUT of run_seeds.sh (seed-*/ runs, aggregated into DIR)
+// or of sweep.sh (combinations, each aggregated, and DIR/sweep.md); experiments/aggregate_runs.h.
 int doReport(const std::string& dir) {
   const fs::path d(dir);
+  if (holdsSeedRuns(d) || holdsSweep(d)) {
+    const auto written = holdsSeedRuns(d) ? aggregateSeeds(d, std::cerr) : aggregateSweep(d, std::cerr);
+    for (const auto& f : written) std::cout << (d / f).string() << "\n";
+    return 0;
+  }
   if (!fs::exists(d / "manifest.json"))
-    throw ConfigError(dir + " is not a run directory (no manifest.json); pass the --out of a `skillspace run`");
+    throw ConfigError(dir + " is not a run directory (no manifest.json) and holds no seed-*/ runs or sweep combinations; "
+                      "pass the --out of a `skillspace run`, or the OUT of experiments/scripts/run_seeds.sh or sweep.sh");
   reports::RunManifest m;
   try {
     m = reports::manifestFromJson(reports::readFile(d / "manifest.json"), (d / "manifest.json").string());
@@ -172,19 +234,23 @@ int runCli(int argc, char** argv) {
 
   RunArgs run_args;
   auto* run = app.add_subcommand("run", "Run a study (a name from `skillspace list`, or a TOML config file)");
-  run->add_option("study", run_args.target, "STUDY name or FILE.toml")->required();
+  run->add_option("study", run_args.target, "STUDY name or FILE.toml (not needed with --resume)");
   run->add_option("--out", run_args.out, "Run directory (default out/<study>)");
   run->add_option("--seeds", run_args.seeds, "Seeds, e.g. 0-4 or 0,3,7 (default: the config's `seeds`)");
   run->add_option("--set", run_args.sets, "Override a config value: --set key.sub=value (repeatable; TOML value)");
   run->add_option("--threads", run_args.threads, "Actor threads of the learning studies (1: the deterministic mode, bit-identical per seed; N > 1: threaded, not bit-identical)")->check(CLI::Range(1, 256));
   run->add_flag("--quiet", run_args.quiet, "No progress output");
   run->add_flag("--force", run_args.force, "Overwrite a run directory that holds an earlier run");
+  run->add_option("--resume", run_args.resume,
+                  "Continue the interrupted or failed run in RUN_DIR from its checkpoints, with its own config.toml "
+                  "(no --set, --seeds, --out, --force); a complete run is left as it is");
 
   auto* list = app.add_subcommand("list", "List the studies, one line each");
 
   std::string report_dir;
-  auto* report = app.add_subcommand("report", "Regenerate summary.md and figures from a run directory's CSV files");
-  report->add_option("run_dir", report_dir, "A run directory (the --out of `skillspace run`)")->required();
+  auto* report = app.add_subcommand("report", "Regenerate summary.md and figures from a run directory's CSV files; "
+                                    "or aggregate the seed-*/ runs of a run_seeds.sh OUT, or every combination of a sweep (sweep.md)");
+  report->add_option("run_dir", report_dir, "A run directory (the --out of `skillspace run`), or the OUT of run_seeds.sh/sweep.sh")->required();
 
   std::string bench_name;
   BenchOptions bench_options;
@@ -210,7 +276,7 @@ int runCli(int argc, char** argv) {
   }
 
   try {
-    if (*run) return doRun(run_args, joinArgs(argc, argv));
+    if (*run) return doRun(run_args, joinArgs(argc, argv), run->count("--threads") > 0);
     if (*list) {
       for (const auto& s : studyRegistry()) std::cout << s.name << "\t" << s.description << "\n";
       return 0;

@@ -1,10 +1,15 @@
-// The `skillspace` executable end to end: exit codes, messages, run directory contents.
+// The `skillspace` executable end to end: exit codes, messages, run directory contents; `run --resume`
+// (experiments/resume.h: a run stopped after N unit checkpoints by the testing hook
+// SKILLSPACE_STOP_AFTER_CHECKPOINTS, exit code 3, as if killed, and resumed writes the same CSV bytes as a
+// straight run); `report` over batch outputs (experiments/aggregate_runs.h: OUT/seed-<s>/ runs aggregated
+// into OUT, a sweep's OUT/<combination>/seed-<s>/ runs into OUT/sweep.md).
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sys/wait.h>
 
@@ -12,6 +17,8 @@
 #include "reports/csv.h"
 
 namespace fs = std::filesystem;
+using skillspace::reports::readCsv;
+using skillspace::reports::readFile;
 
 namespace {
 
@@ -20,8 +27,9 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-Result runSkillspace(const std::string& args) {
-  const std::string cmd = std::string(SKILLSPACE_BINARY) + " " + args + " 2>&1";
+// `env` is prepended to the command line, e.g. "SKILLSPACE_STOP_AFTER_CHECKPOINTS=2".
+Result runSkillspace(const std::string& args, const std::string& env = "") {
+  const std::string cmd = env + (env.empty() ? "" : " ") + SKILLSPACE_BINARY + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf;
@@ -37,6 +45,50 @@ fs::path tempDir(const std::string& name) {
 }
 
 const char* kTiny = " --set episodes=3 --set 'task_sets=[\"multigoal\", \"sequence\"]' --quiet";
+
+std::string stopAfter(int n) { return "SKILLSPACE_STOP_AFTER_CHECKPOINTS=" + std::to_string(n); }
+
+// Three evaluation boundaries per run: checkpoints at 100 and 200 steps, then done.
+const std::string kMultigoalBudget =
+    " --quiet --set env_steps=300 --set eval_period=100 --set eval_episodes=1 --set eval_rollouts=2"
+    " --set learner.trainer.warmup_steps=50 --set learner.trainer.metrics_period=20";
+// Two variants x two seeds: four units.
+const std::string kMultigoal = "multigoal --seeds 0-1" + kMultigoalBudget;
+const char* kMultigoalCsvs[] = {"returns.csv", "kl.csv", "inference_error.csv", "trajectories.csv", "coverage.csv"};
+
+// training.csv without its wall_time_s column (the one column that is not reproducible).
+std::string trainingWithoutWallTime(const fs::path& dir) {
+  const auto t = readCsv(dir / "training.csv");
+  const std::size_t wall = t.column("wall_time_s");
+  std::string s;
+  for (const auto& row : t.rows)
+    for (std::size_t i = 0; i < row.size(); ++i)
+      if (i != wall) s += row[i] + (i + 1 == row.size() ? "\n" : ",");
+  return s;
+}
+
+void expectSameRun(const fs::path& straight, const fs::path& resumed) {
+  for (const char* f : kMultigoalCsvs) EXPECT_EQ(readFile(straight / f), readFile(resumed / f)) << f;
+  EXPECT_EQ(trainingWithoutWallTime(straight), trainingWithoutWallTime(resumed));
+  EXPECT_EQ(readFile(straight / "summary.md"), readFile(resumed / "summary.md"));
+}
+
+// The first unit file (sorted) in dir/units.
+fs::path firstUnitCheckpoint(const fs::path& dir) {
+  fs::path first;
+  for (const auto& e : fs::directory_iterator(dir / "units"))
+    if (e.path().extension() == ".ckpt" && (first.empty() || e.path() < first)) first = e.path();
+  return first;
+}
+
+const std::string kRandom = "run pointmass-random --quiet --set episodes=3 --set 'task_sets=[\"multigoal\", \"two-goal\"]'";
+
+// Runs `run` for one seed into out/seed-<s>, as run_seeds.sh does.
+void runSeed(const std::string& run, const fs::path& out, int seed, const std::string& extra = "") {
+  const fs::path dir = out / ("seed-" + std::to_string(seed));
+  const Result r = runSkillspace(run + " --seeds " + std::to_string(seed) + " --out " + dir.string() + extra);
+  ASSERT_EQ(r.code, 0) << r.output;
+}
 
 }  // namespace
 
@@ -187,4 +239,236 @@ TEST(Studies, PointMassTransferRunsAtATinyBudgetWithTheDocumentedColumns) {
   ASSERT_EQ(runSkillspace("report " + d.string()).code, 0);
   EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before);
   fs::remove_all(d);
+}
+
+TEST(Resume, AStoppedAndResumedMultigoalRunWritesTheSameCsvBytesAsAStraightRun) {
+  const fs::path straight = tempDir("straight"), resumed = tempDir("resumed");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + straight.string()).code, 0);
+  EXPECT_FALSE(fs::exists(straight / "units")) << "units/ is removed after success";
+
+  // Stop in the first unit (after its checkpoint at 200 steps) ...
+  Result r = runSkillspace("run " + kMultigoal + " --out " + resumed.string(), stopAfter(2));
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(readFile(resumed / "manifest.json").find("\"status\": \"running\""), std::string::npos);
+  EXPECT_FALSE(fs::exists(resumed / "returns.csv")) << "CSVs are written only at the end";
+  // ... then, resumed, stop in the second unit (its done mark, then the second's 100 and 200 steps) ...
+  r = runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(3));
+  ASSERT_EQ(r.code, 3) << r.output;
+  // ... and finish.
+  r = runSkillspace("run --resume " + resumed.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expectSameRun(straight, resumed);
+  EXPECT_FALSE(fs::exists(resumed / "units"));
+  const std::string manifest = readFile(resumed / "manifest.json");
+  EXPECT_NE(manifest.find("\"status\": \"success\""), std::string::npos) << manifest;
+  EXPECT_NE(manifest.find("\"resumed\": ["), std::string::npos) << manifest;
+  EXPECT_EQ(nlohmann::json::parse(manifest).at("resumed").size(), 2u) << manifest;
+  fs::remove_all(straight);
+  fs::remove_all(resumed);
+}
+
+TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
+  const std::string tiny =
+      "pointmass-transfer --seeds 0 --quiet --set pretrain_steps=300 --set checkpoint_period=100"
+      " --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200 --set transfer.eval_period=100"
+      " --set transfer.eval_episodes=1 --set transfer.learner.trainer.warmup_steps=50"
+      " --set transfer.nlopt_search.budget_episodes=4 --set transfer.nlopt_search.episodes_per_candidate=1"
+      " --set transfer.nlopt_search.fresh_episodes=1";
+  const fs::path straight = tempDir("pt_straight"), resumed = tempDir("pt_resumed");
+  ASSERT_EQ(runSkillspace("run " + tiny + " --out " + straight.string()).code, 0);
+  // Per seed: 3 pre-trainings x (checkpoints at 100, 200 and done), then 10 transfers. Stop in the second
+  // pre-training, then in the transfers, then finish.
+  ASSERT_EQ(runSkillspace("run " + tiny + " --out " + resumed.string(), stopAfter(5)).code, 3);
+  ASSERT_EQ(runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(7)).code, 3);
+  const Result r = runSkillspace("run --resume " + resumed.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv", "summary.md",
+                        "checkpoints/embedding-seed0.ckpt", "checkpoints/task-id-seed0.ckpt"})
+    EXPECT_EQ(readFile(straight / f), readFile(resumed / f)) << f;
+  fs::remove_all(straight);
+  fs::remove_all(resumed);
+}
+
+TEST(Resume, TheDidacticSuiteKeepsAFinishedStudyAndContinuesAnUnfinishedOne) {
+  // The suite runs each study on its default (long) config, so its directory is assembled by hand from
+  // tiny runs: multigoal finished, two-goal stopped after one checkpoint.
+  const fs::path suite = tempDir("suite"), straight = tempDir("suite_straight");
+  fs::create_directories(suite);
+  skillspace::reports::writeFileAtomic(suite / "config.toml",
+                                       "study = \"didactic\"\nseeds = [0]\nstudies = [\"multigoal\", \"two-goal\"]\n");
+  skillspace::reports::writeFileAtomic(suite / "manifest.json",
+                                       "{\"study\": \"didactic\", \"seeds\": [0], \"threads\": 1, \"status\": \"running\"}\n");
+  ASSERT_EQ(runSkillspace("run multigoal --seeds 0" + kMultigoalBudget + " --out " + (suite / "multigoal").string()).code, 0);
+  const std::string two_goal = "two-goal --seeds 0" + kMultigoalBudget;
+  ASSERT_EQ(runSkillspace("run " + two_goal + " --out " + (suite / "two-goal").string(), stopAfter(1)).code, 3);
+  ASSERT_EQ(runSkillspace("run " + two_goal + " --out " + straight.string()).code, 0);
+  const std::string multigoal_manifest = readFile(suite / "multigoal" / "manifest.json");
+
+  const Result r = runSkillspace("run --resume " + suite.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("multigoal: already complete"), std::string::npos) << r.output;
+  EXPECT_EQ(readFile(suite / "multigoal" / "manifest.json"), multigoal_manifest);
+  expectSameRun(straight, suite / "two-goal");
+  const std::string sub = readFile(suite / "two-goal" / "manifest.json");
+  EXPECT_NE(sub.find("\"status\": \"success\""), std::string::npos) << sub;
+  EXPECT_NE(sub.find("\"resumed\""), std::string::npos) << sub;
+  EXPECT_FALSE(fs::exists(suite / "two-goal" / "units"));
+  const std::string summary = readFile(suite / "summary.md");
+  EXPECT_NE(summary.find("## multigoal"), std::string::npos);
+  EXPECT_NE(summary.find("## two-goal"), std::string::npos);
+  fs::remove_all(suite);
+  fs::remove_all(straight);
+}
+
+TEST(Resume, ACorruptCheckpointIsRefusedNamingTheFileAndLeftUntouched) {
+  const fs::path d = tempDir("corrupt");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + d.string(), stopAfter(1)).code, 3);
+  const fs::path ck = firstUnitCheckpoint(d);
+  ASSERT_FALSE(ck.empty());
+  std::string bytes = readFile(ck);
+  bytes[bytes.size() / 2] ^= 0x10;
+  skillspace::reports::writeFileAtomic(ck, bytes);
+  const std::string manifest = readFile(d / "manifest.json");
+  const Result r = runSkillspace("run --resume " + d.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(ck.string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("checksum"), std::string::npos) << r.output;
+  EXPECT_EQ(readFile(ck), bytes);
+  EXPECT_EQ(readFile(d / "manifest.json"), manifest) << "nothing is written on a refusal";
+
+  // Truncated: refused the same way.
+  skillspace::reports::writeFileAtomic(ck, bytes.substr(0, bytes.size() / 3));
+  EXPECT_EQ(runSkillspace("run --resume " + d.string()).code, 2);
+  EXPECT_EQ(readFile(ck).size(), bytes.size() / 3);
+  fs::remove_all(d);
+}
+
+TEST(Resume, MissingDirectoriesAndChangedConfigsAreRefusedWithExitTwo) {
+  const fs::path missing = tempDir("missing"), empty = tempDir("empty"), d = tempDir("args");
+  Result r = runSkillspace("run --resume " + missing.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("no such directory"), std::string::npos) << r.output;
+  fs::create_directories(empty);
+  r = runSkillspace("run --resume " + empty.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("no config.toml"), std::string::npos) << r.output;
+
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + d.string(), stopAfter(1)).code, 3);
+  for (const std::string extra : {" --set env_steps=400", " --seeds 0", " --force", " --threads 2", " --out /tmp/x"}) {
+    r = runSkillspace("run --resume " + d.string() + extra);
+    EXPECT_EQ(r.code, 2) << extra << "\n" << r.output;
+  }
+  r = runSkillspace("run two-goal --resume " + d.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("holds a run of multigoal"), std::string::npos) << r.output;
+  r = runSkillspace("run");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--resume"), std::string::npos) << r.output;
+  fs::remove_all(empty);
+  fs::remove_all(d);
+}
+
+TEST(Resume, AFinishedRunIsReportedCompleteAndNotRewritten) {
+  const fs::path d = tempDir("finished");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + d.string()).code, 0);
+  const std::string manifest = readFile(d / "manifest.json"), returns = readFile(d / "returns.csv");
+  const auto mtime = fs::last_write_time(d / "returns.csv");
+  const Result r = runSkillspace("run --resume " + d.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("already complete"), std::string::npos) << r.output;
+  EXPECT_EQ(readFile(d / "manifest.json"), manifest);
+  EXPECT_EQ(readFile(d / "returns.csv"), returns);
+  EXPECT_EQ(fs::last_write_time(d / "returns.csv"), mtime);
+  fs::remove_all(d);
+}
+
+TEST(ReportAggregate, SeedRunsAreConcatenatedAndSummarizedOverAllSeeds) {
+  const fs::path out = tempDir("seeds");
+  runSeed("run multigoal" + kMultigoalBudget, out, 0);
+  runSeed("run multigoal" + kMultigoalBudget, out, 1);
+  const Result r = runSkillspace("report " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+
+  const auto all = readCsv(out / "returns.csv"), s0 = readCsv(out / "seed-0" / "returns.csv"),
+             s1 = readCsv(out / "seed-1" / "returns.csv");
+  EXPECT_EQ(all.header, s0.header);
+  ASSERT_EQ(all.rows.size(), s0.rows.size() + s1.rows.size());
+  EXPECT_EQ(all.rows.front(), s0.rows.front());
+  EXPECT_EQ(all.rows.back(), s1.rows.back());
+  const std::string summary = readFile(out / "summary.md");
+  EXPECT_NE(summary.find("| bernoulli | – |"), std::string::npos) << summary;
+  for (const auto& line : {"final evaluation return (mean over tasks) | bernoulli", "final evaluation return (mean over tasks) | gaussian"}) {
+    const auto at = summary.find(line);
+    ASSERT_NE(at, std::string::npos) << summary;
+    const std::string row = summary.substr(at, summary.find('\n', at) - at);
+    EXPECT_EQ(row.substr(row.size() - 5), "| 2 |") << row;  // n = 2 seeds
+  }
+  EXPECT_NE(readFile(out / "config.toml").find("\nseeds = [0, 1]\n"), std::string::npos) << readFile(out / "config.toml");
+  const auto manifest = nlohmann::json::parse(readFile(out / "manifest.json"));
+  EXPECT_EQ(manifest.at("aggregate_of"), nlohmann::json::array({"seed-0", "seed-1"}));
+  EXPECT_EQ(manifest.at("seeds"), nlohmann::json::array({0, 1}));
+  EXPECT_EQ(manifest.at("status"), "success");
+
+  // Reporting again regenerates the same files from the seed-*/ runs.
+  const std::string returns = readFile(out / "returns.csv");
+  ASSERT_EQ(runSkillspace("report " + out.string()).code, 0);
+  EXPECT_EQ(readFile(out / "summary.md"), summary);
+  EXPECT_EQ(readFile(out / "returns.csv"), returns);
+  fs::remove_all(out);
+}
+
+TEST(ReportAggregate, UnfinishedRunsAreSkippedAndNamed) {
+  const fs::path out = tempDir("skipped");
+  runSeed(kRandom, out, 0);
+  runSeed(kRandom, out, 1);
+  runSeed(kRandom, out, 2);
+  const fs::path failed = out / "seed-2" / "manifest.json";
+  std::string m = readFile(failed);
+  m.replace(m.find("\"success\""), 9, "\"failed: interrupted\"");
+  skillspace::reports::writeFileAtomic(failed, m);
+  const Result r = runSkillspace("report " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("skipped " + (out / "seed-2").string() + " (status: failed: interrupted)"), std::string::npos) << r.output;
+  EXPECT_EQ(readCsv(out / "episodes.csv").rows.size(), 2u * 2u * 3u);  // seeds 0 and 1 x task sets x episodes
+  EXPECT_NE(readFile(out / "summary.md").find("| multigoal | 2 | 6 |"), std::string::npos) << readFile(out / "summary.md");
+  const auto manifest = nlohmann::json::parse(readFile(out / "manifest.json"));
+  EXPECT_EQ(manifest.at("skipped").at(0).at("run"), "seed-2");
+  fs::remove_all(out);
+}
+
+TEST(ReportAggregate, RunsOfDifferentConfigsAreRefusedNamingTheKey) {
+  const fs::path out = tempDir("differ");
+  runSeed(kRandom, out, 0);
+  runSeed(kRandom, out, 1, " --set env.goal_radius=0.25");
+  const Result r = runSkillspace("report " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("`env.goal_radius`"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "episodes.csv")) << "nothing is written on a refusal";
+  fs::remove_all(out);
+
+  const fs::path none = tempDir("none");
+  fs::create_directories(none / "seed-0");
+  const Result n = runSkillspace("report " + none.string());
+  EXPECT_EQ(n.code, 2) << n.output;
+  EXPECT_NE(n.output.find("none of its seed-*/ runs finished"), std::string::npos) << n.output;
+  fs::remove_all(none);
+}
+
+TEST(ReportAggregate, ASweepGetsOneTableRowPerCombinationAndClaim) {
+  const fs::path out = tempDir("sweep");
+  for (const std::string radius : {"0.25", "0.3"})
+    for (int seed : {0, 1}) runSeed(kRandom, out / ("env.goal_radius=" + radius), seed, " --set env.goal_radius=" + radius);
+  fs::create_directories(out / "env.goal_radius=0.35" / "seed-0");  // started, never finished
+  const Result r = runSkillspace("report " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string sweep = readFile(out / "sweep.md");
+  EXPECT_NE(sweep.find("| combination | task set | seeds |"), std::string::npos) << sweep;
+  for (const std::string row : {"| env.goal_radius=0.25 | multigoal | 2 |", "| env.goal_radius=0.25 | two-goal | 2 |",
+                                "| env.goal_radius=0.3 | multigoal | 2 |", "| env.goal_radius=0.3 | two-goal | 2 |"})
+    EXPECT_NE(sweep.find(row), std::string::npos) << row << "\n" << sweep;
+  EXPECT_NE(sweep.find("`env.goal_radius=0.35`: no finished run"), std::string::npos) << sweep;
+  EXPECT_EQ(readCsv(out / "env.goal_radius=0.3" / "episodes.csv").rows.size(), 2u * 2u * 3u);
+  ASSERT_EQ(runSkillspace("report " + out.string()).code, 0);
+  EXPECT_EQ(readFile(out / "sweep.md"), sweep);
+  fs::remove_all(out);
 }
