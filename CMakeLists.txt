@@ -45,14 +45,14 @@ if(SKILLSPACE_SANITIZE)
   add_link_options(-fsanitize=${SKILLSPACE_SANITIZE})
 endif()
 
-# The git revision goes into every run's manifest.json.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE SKILLSPACE_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET RESULT_VARIABLE _git_rc)
-if(NOT _git_rc EQUAL 0)
-  set(SKILLSPACE_GIT_REVISION "unknown")
-endif()
-configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/skillspace_version.h @ONLY)
+# The git revision goes into every run's manifest.json: written now and refreshed at every build
+# (cmake/git_revision.cmake), so it follows commits made after configuring.
+set(_revision_args -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${CMAKE_BINARY_DIR}/generated/skillspace_version.h
+    -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake)
+execute_process(COMMAND ${CMAKE_COMMAND} ${_revision_args})
+add_custom_target(skillspace_revision ALL COMMAND ${CMAKE_COMMAND} ${_revision_args}
+                  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/skillspace_version.h
+                  COMMENT "git revision for manifest.json" VERBATIM)
 
 # skillspace_module(NAME DIR DEPS...): a static library of every .cpp in DIR.
 function(skillspace_module name dir)
@@ -101,6 +101,7 @@ string(APPEND _embedded "  };\n  return configs;\n}\n}  // namespace skillspace:
 file(WRITE ${CMAKE_BINARY_DIR}/generated/embedded_configs.cpp.new "${_embedded}")
 configure_file(${CMAKE_BINARY_DIR}/generated/embedded_configs.cpp.new ${CMAKE_BINARY_DIR}/generated/embedded_configs.cpp COPYONLY)
 target_sources(skillspace_experiments PRIVATE ${CMAKE_BINARY_DIR}/generated/embedded_configs.cpp)
+add_dependencies(skillspace_experiments skillspace_revision)
 
 add_executable(skillspace experiments/main/skillspace_main.cpp)
 target_compile_options(skillspace PRIVATE ${SKILLSPACE_COMPILE_OPTIONS})
