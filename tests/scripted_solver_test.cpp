@@ -59,6 +59,23 @@ TEST(ScriptedPush, EndsInsideTheGoalRegionFromFourSidesOfTheRing) {
   }
 }
 
+// table-push: the block spawns on the table top within ±6 cm of its centre (the goal, 3-D distance); the
+// same push script works at the table's height, and the block stays on the table.
+TEST(ScriptedTablePush, EndsInsideTheGoalRegionFromFourCornersOfTheSpawnSquare) {
+  ManipulationScene env(makeConfig("table-push"));
+  const auto& c = env.getConfig();
+  const SimTK::Vec3 goal = env.getTask(0).goal;
+  for (const auto& [dx, dy] : {std::pair{0.06, 0.06}, {-0.06, 0.06}, {0.06, -0.06}, {-0.06, -0.06}}) {
+    env.resetTo(0, getHomePose(), SimTK::Transform(goal + SimTK::Vec3(dx, dy, 0)));
+    const ScriptResult r = runScriptedPush(env);
+    EXPECT_FALSE(r.truncated);
+    EXPECT_EQ(env.counters().simulation_errors, 0);
+    EXPECT_LE(r.final_goal_distance, c.goal_radius) << "start offset " << dx << ", " << dy << ", pushes " << r.pushes;
+    EXPECT_NEAR(env.getBlockTransform().p()[2], goal[2], 2e-3);  // still on the table top
+    EXPECT_GT(env.calcReward(0, env.observe()), 1.0);
+  }
+}
+
 TEST(ScriptedLift, RaisesTheBlockAboveTheLiftThresholdAndTheGraspSlipsLessThan5mmIn2s) {
   ManipulationScene env(makeConfig("lift"));
   const auto& c = env.getConfig();
