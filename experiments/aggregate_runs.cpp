@@ -217,7 +217,8 @@ std::vector<std::string> aggregateSeeds(const fs::path& dir, std::ostream& log) 
     for (const auto& f : aggregateDirectory(dir, sub, runs, seeds, provenance)) written.push_back(f);
   auto study = makeStudy(study_name);
   try {
-    for (const auto& f : study->report(dir, log)) written.push_back(f);
+    for (const auto& f : study->report(dir, log))  // (transfer_aggregate.csv is concatenated, then rewritten)
+      if (std::find(written.begin(), written.end(), f) == written.end()) written.push_back(f);
   } catch (const ConfigError&) {
     throw;
   } catch (const std::runtime_error& e) {

@@ -160,7 +160,7 @@ int doResume(const RunArgs& a, bool threads_given) {
   study->configure(table);
   checkUnitCheckpoints(dir);  // a corrupt checkpoint is refused before anything is written
   rm.resumed.push_back(reports::nowIso8601());
-  if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (" << rm.resumed.size() << ". resume)\n";
+  if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << rm.resumed.size() << ")\n";
   return executeRun(*study, dir, rm, a, true);
 }
 
