@@ -185,8 +185,13 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
 
 std::vector<ScriptSegment> makePushScript(const ManipulationScene& env) {
   const Eigen::VectorXd o = env.observe();
+  return makePushScript(env, Vec3(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]));
+}
+
+std::vector<ScriptSegment> makePushScript(const ManipulationScene& env, const Vec3& target) {
+  const Eigen::VectorXd o = env.observe();
   const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
-  const Vec3 g(o[kObsGoal], o[kObsGoal + 1], b[2]);
+  const Vec3 g(target[0], target[1], b[2]);
   const double h = env.getConfig().block_half;
   Vec3 d = g - b;
   d[2] = 0;
@@ -221,24 +226,62 @@ std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double h
 
 namespace skillspace::dynamics {
 
-ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes, const IkOptions& ik, const PdGains& gains) {
+namespace {
+// Appends a script's paths and worst errors to a total.
+void appendScriptResult(const ScriptResult& r, ScriptResult* total) {
+  total->block_path.insert(total->block_path.end(), r.block_path.begin(), r.block_path.end());
+  total->end_effector_path.insert(total->end_effector_path.end(), r.end_effector_path.begin(), r.end_effector_path.end());
+  total->max_ik_error = std::max(total->max_ik_error, r.max_ik_error);
+  total->max_tracking_error = std::max(total->max_tracking_error, r.max_tracking_error);
+  total->max_block_rise = std::max(total->max_block_rise, r.max_block_rise);
+  total->final_goal_distance = r.final_goal_distance;
+  total->final_block_rise = r.final_block_rise;
+  total->steps += r.steps;
+  total->truncated = r.truncated;
+  total->pushes += r.pushes;
+}
+
+// Pushes toward target until distance(result of the last push) ≤ accept, at most max_pushes times.
+template <class Distance>
+ScriptResult pushToward(ManipulationScene& env, const Vec3& target, double accept, int max_pushes, const IkOptions& ik,
+                        const PdGains& gains, Distance distance) {
   ScriptResult total;
-  const double accept = 0.5 * env.getConfig().goal_radius;
   for (int k = 0; k < max_pushes; ++k) {
     // Closed loop at the level of pushes: re-plan from where the block is now.
-    const ScriptResult r = runScript(env, makePushScript(env), ik, gains);
-    total.block_path.insert(total.block_path.end(), r.block_path.begin(), r.block_path.end());
-    total.end_effector_path.insert(total.end_effector_path.end(), r.end_effector_path.begin(), r.end_effector_path.end());
-    total.max_ik_error = std::max(total.max_ik_error, r.max_ik_error);
-    total.max_tracking_error = std::max(total.max_tracking_error, r.max_tracking_error);
-    total.max_block_rise = std::max(total.max_block_rise, r.max_block_rise);
-    total.final_goal_distance = r.final_goal_distance;
-    total.final_block_rise = r.final_block_rise;
-    total.steps += r.steps;
-    total.truncated = r.truncated;
-    ++total.pushes;
-    if (r.final_goal_distance <= accept || r.truncated) break;
+    ScriptResult r = runScript(env, makePushScript(env, target), ik, gains);
+    r.pushes = 1;
+    appendScriptResult(r, &total);
+    if (distance(r) <= accept || r.truncated) break;
   }
+  return total;
+}
+}  // namespace
+
+ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes, const IkOptions& ik, const PdGains& gains) {
+  const Eigen::VectorXd o = env.observe();
+  return pushToward(env, Vec3(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]), 0.5 * env.getConfig().goal_radius,
+                    max_pushes, ik, gains, [](const ScriptResult& r) { return r.final_goal_distance; });
+}
+
+ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg, const IkOptions& ik, const PdGains& gains) {
+  const SceneConfig& c = env.getConfig();
+  const Vec3 g = env.getTask(env.task()).goal;
+  ScriptResult total;
+  for (int leg = 0; leg < 8 && !total.truncated; ++leg) {
+    const Vec3 b = env.getBlockTransform().p();
+    const double a = std::atan2(b[1] - g[1], b[0] - g[0]) * 180.0 / M_PI;
+    const double diff = std::remainder(entry_deg - a, 360.0);  // (−180, 180]
+    if (std::abs(diff) <= 20.0) break;                        // in the opening: push straight in
+    // Along the ring, at most 45° per leg (a chord clear of the walls), toward the opening.
+    const double next = (a + std::copysign(std::min(45.0, std::abs(diff)), diff)) * M_PI / 180.0;
+    const Vec3 w(g[0] + c.ring_radius * std::cos(next), g[1] + c.ring_radius * std::sin(next), b[2]);
+    const auto planar_distance = [&env, &w](const ScriptResult&) {
+      const Vec3 p = env.getBlockTransform().p();
+      return std::hypot(p[0] - w[0], p[1] - w[1]);
+    };
+    appendScriptResult(pushToward(env, w, 0.03, 2, ik, gains, planar_distance), &total);
+  }
+  if (!total.truncated) appendScriptResult(runScriptedPush(env, 5, ik, gains), &total);
   return total;
 }
 

@@ -82,10 +82,18 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
 // The push script: behind the block on the line goal → block, lower, push until the block's centre is at
 // the goal, retreat. For push-to-goal (and table-push: the hand works at the table's height).
 std::vector<ScriptSegment> makePushScript(const ManipulationScene& env);
+// The same toward any point in the plane (the block's height is kept).
+std::vector<ScriptSegment> makePushScript(const ManipulationScene& env, const SimTK::Vec3& target);
 // Pushes (makePushScript + runScript), re-planning from the block's new position while it is farther than
 // half the goal radius from the goal, at most max_pushes times.
 ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes = 3, const IkOptions& ik = {},
                              const PdGains& gains = {});
+// l-wall: the goal sits inside an L (legs north and east of it), so a block spawned on the ring north or
+// east of the goal is first pushed along the ring (chords of ≤ 45°, each re-planned until the block is
+// within 3 cm of its waypoint) to the opening at entry_deg (the ring angle about the goal, 225° = south-
+// west), then pushed straight in (runScriptedPush).
+ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg = 225.0, const IkOptions& ik = {},
+                                  const PdGains& gains = {});
 // The lift script: open, above the block, descend around it, close, wait, lift by lift_height + 5 cm, hold.
 std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double hold_s = 1.0);
 

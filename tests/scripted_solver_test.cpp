@@ -1,6 +1,6 @@
 // Scripted solvers (dynamics/scripted.h; issue 6): NLopt IK reaches a reachable target, the scripted push
-// ends inside the goal region, the scripted lift raises the block above the lift threshold, and a grasped
-// block slips < 5 mm in 2 s.
+// ends inside the goal region (push-to-goal, table-push, l-wall), the scripted lift raises the block above
+// the lift threshold, and a grasped block slips < 5 mm in 2 s.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -73,6 +73,24 @@ TEST(ScriptedTablePush, EndsInsideTheGoalRegionFromFourCornersOfTheSpawnSquare) 
     EXPECT_LE(r.final_goal_distance, c.goal_radius) << "start offset " << dx << ", " << dy << ", pushes " << r.pushes;
     EXPECT_NEAR(env.getBlockTransform().p()[2], goal[2], 2e-3);  // still on the table top
     EXPECT_GT(env.calcReward(0, env.observe()), 1.0);
+  }
+}
+
+// l-wall (transfer): the goal inside an L (legs north and east); from the ring north-east (45°, the
+// corner) and north (90°), where the walls block the straight push, the block is pushed around and in.
+TEST(ScriptedLWallPush, EndsInsideTheGoalRegionAroundTheWalls) {
+  ManipulationScene env(makeConfig("l-wall"));
+  const auto& c = env.getConfig();
+  const SimTK::Vec3 goal = env.getTask(0).goal;
+  for (double deg : {45.0, 90.0}) {
+    const double a = deg * M_PI / 180.0;
+    env.resetTo(0, getHomePose(),
+                SimTK::Transform(goal + SimTK::Vec3(c.ring_radius * std::cos(a), c.ring_radius * std::sin(a), 0)));
+    const ScriptResult r = runScriptedLWallPush(env);
+    EXPECT_FALSE(r.truncated);
+    EXPECT_EQ(env.counters().simulation_errors, 0);
+    EXPECT_LE(r.final_goal_distance, c.goal_radius) << "start angle " << deg << "°, pushes " << r.pushes;
+    EXPECT_DOUBLE_EQ(env.calcReward(0, env.observe()), 1.0);  // sparse: inside the goal region
   }
 }
 
