@@ -96,7 +96,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     for (const auto& g : layout.goals) goals.push_back({g.x, g.y, c.env.goal_radius});
 
     const std::int64_t per_run = c.env_steps;
-    reports::Progress progress(name(), per_run * std::int64_t(c.variants.size() * ctx.seeds.size()), ctx.quiet, *ctx.log);
+    RunProgress progress(name(), per_run * std::int64_t(c.variants.size() * ctx.seeds.size()), ctx.quiet, *ctx.log);
     std::int64_t base = 0;
     for (const auto& variant : c.variants) {
       agent::LearnerConfig lc = c.learnerFor(variant);
@@ -111,7 +111,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
         if (saved) out.load(*saved);
         if (units.isDone(unit)) {
           base += per_run;
-          progress.set(base);
+          progress.skip(base);
           continue;
         }
         dynamics::PointMass env(c.env), eval_env(c.env);
@@ -144,6 +144,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
         if (saved) {
           agent::restoreTrainer(trainer, *saved);
           saved->getRng("study/eval_rng", eval_rng);
+          progress.skip(base + trainer.envSteps());
           target = std::min<std::int64_t>(saved->getInt("study/eval_target") + c.eval_period, per_run);
         } else {
           evaluate(0);

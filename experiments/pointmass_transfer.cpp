@@ -77,7 +77,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
             throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: rerun the study with --force");
           }
 
-    reports::Progress progress(name(), total, ctx.quiet, *ctx.log);
+    RunProgress progress(name(), total, ctx.quiet, *ctx.log);
     std::int64_t base = 0;
     std::filesystem::create_directories(ctx.dir / "checkpoints");
     for (int seed : ctx.seeds) {
@@ -95,7 +95,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         base += c.pretrain_steps;
         if (units.isDone(unit)) {
           pretrained[variant] = std::move(finished.at({variant, seed}));
-          progress.set(base);
+          progress.skip(base);
           continue;
         }
         dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
@@ -113,6 +113,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
           target = std::min<std::int64_t>(saved->getInt("study/pretrain_target") + c.checkpoint_period, c.pretrain_steps);
         }
         const std::int64_t unit_base = base - c.pretrain_steps;
+        if (saved) progress.skip(unit_base + trainer.envSteps());
         for (;; target = std::min<std::int64_t>(target + c.checkpoint_period, c.pretrain_steps)) {
           trainer.train(env, target, {}, [&](std::int64_t s, std::int64_t) { progress.set(unit_base + s); });
           if (target >= c.pretrain_steps) break;
@@ -142,7 +143,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
           base += c.transfer.env_steps;
           if (units.isDone(unit)) {
             out.load(*units.find(unit));
-            progress.set(base);
+            progress.skip(base);
             continue;
           }
           transferUnit(task, method, seed, new_task, pretrained, out, progress, base - c.transfer.env_steps);
@@ -234,7 +235,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
   // One transfer run from its start: its learning curve, search result and trace into `out`.
   void transferUnit(const std::string& task, const std::string& method, int seed, const dynamics::PointMass& new_task,
                     const std::map<std::string, std::unique_ptr<agent::SkillLearner>>& pretrained, UnitRows& out,
-                    reports::Progress& progress, std::int64_t base) {
+                    RunProgress& progress, std::int64_t base) {
     const auto& c = config_;
     agent::TransferConfig tc = c.transfer;
     tc.method = method;

@@ -77,6 +77,18 @@ void writeUnitCsvs(const fs::path& dir, const CsvSchema& schema, const std::vect
   }
 }
 
+void RunProgress::skip(std::int64_t done) {
+  if (progress_) return set(done);
+  skipped_ = done;
+}
+
+void RunProgress::set(std::int64_t done) {
+  if (!progress_)
+    progress_ = std::make_unique<reports::Progress>(label_ + (skipped_ > 0 ? " (resumed)" : ""), total_ - skipped_,
+                                                    quiet_, out_);
+  progress_->set(done - skipped_);
+}
+
 RunUnits::RunUnits(const fs::path& run_dir, bool resume) : dir_(directory(run_dir)) {
   if (!resume) {
     remove(run_dir);

@@ -26,6 +26,7 @@
 
 #include "agent/checkpoint.h"
 #include "reports/csv.h"
+#include "reports/progress.h"
 #include "reports/run_directory.h"
 
 namespace skillspace::experiments {
@@ -57,6 +58,25 @@ class UnitRows {
 // the file names to `outputs`.
 void writeUnitCsvs(const std::filesystem::path& dir, const CsvSchema& schema, const std::vector<UnitRows>& units,
                    std::vector<std::string>& outputs);
+
+// Progress of a run that may be resumed: the work an earlier process did (finished units, a restored unit's
+// steps) is skipped, so that the rate and the ETA are this process's. Without skips, reports::Progress as is.
+class RunProgress {
+ public:
+  RunProgress(std::string label, std::int64_t total, bool quiet, std::ostream& out)
+      : label_(std::move(label)), total_(total), quiet_(quiet), out_(out) {}
+  // `done` (in total) was done before this process; counts only before the first set().
+  void skip(std::int64_t done);
+  // `done` in total; the line shows the work of this process: "<label> (resumed): ... (done − skipped)/(total − skipped)".
+  void set(std::int64_t done);
+
+ private:
+  std::string label_;
+  std::int64_t total_, skipped_ = 0;
+  bool quiet_;
+  std::ostream& out_;
+  std::unique_ptr<reports::Progress> progress_;
+};
 
 // The units/ directory of one run directory.
 class RunUnits {
