@@ -74,7 +74,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         if (units.isDone("pretrain-" + variant + "-seed" + std::to_string(seed))) try {
             finished[{variant, seed}] = agent::loadSkillLearner(checkpointPath(variant, seed));
           } catch (const agent::CheckpointError& e) {
-            throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: rerun the study with --force");
+            throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: delete it and units/pretrain-" +
+                              variant + "-seed" + std::to_string(seed) + ".ckpt to rerun that pre-training, or rerun the study with --force");
           }
 
     RunProgress progress(name(), total, ctx.quiet, *ctx.log);

@@ -127,9 +127,21 @@ void RunUnits::save(const std::string& unit, agent::Checkpoint ck, const UnitRow
 void RunUnits::remove(const fs::path& run_dir) { fs::remove_all(directory(run_dir)); }
 
 void checkUnitCheckpoints(const fs::path& run_dir) {
-  RunUnits top(run_dir, true);
+  std::vector<fs::path> runs = {run_dir};
   for (const auto& sub : fs::directory_iterator(run_dir))
-    if (sub.is_directory() && fs::is_directory(RunUnits::directory(sub.path()))) RunUnits check(sub.path(), true);
+    if (sub.is_directory() && fs::exists(sub.path() / "config.toml")) runs.push_back(sub.path());
+  for (const auto& run : runs) {
+    RunUnits check(run, true);
+    // The learners a finished unit left for later units (pointmass-transfer's pre-training).
+    if (!fs::is_directory(run / "checkpoints")) continue;
+    for (const auto& e : fs::directory_iterator(run / "checkpoints"))
+      if (e.path().extension() == ".ckpt") try {
+          agent::Checkpoint::read(e.path().string());
+        } catch (const agent::CheckpointError& err) {
+          throw ConfigError(std::string("--resume: ") + err.what() + "; the file is left as it is: delete it and the " +
+                            "units/ file of the unit that wrote it to rerun that unit, or rerun the study with --force");
+        }
+  }
 }
 
 ResumableManifest readResumableManifest(const fs::path& dir) {

@@ -100,8 +100,9 @@ class RunUnits {
   std::map<std::string, agent::Checkpoint> saved_;
 };
 
-// For --resume: reads every units/*.ckpt of `run_dir` and of its sub-directories (the didactic suite's
-// studies); throws ConfigError naming the first corrupt file. Changes nothing on disk.
+// For --resume: reads every units/*.ckpt and checkpoints/*.ckpt of `run_dir` and of its sub-directories that
+// hold a run (the didactic suite's studies); throws ConfigError naming the first corrupt file. Changes
+// nothing on disk.
 void checkUnitCheckpoints(const std::filesystem::path& run_dir);
 
 // The manifest with the times of the resumes of the run (the key "resumed", absent when never resumed).

@@ -279,6 +279,17 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
   // Per seed: 3 pre-trainings x (checkpoints at 100, 200 and done), then 10 transfers. Stop in the second
   // pre-training, then in the transfers, then finish.
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + resumed.string(), stopAfter(5)).code, 3);
+  // A corrupt pre-trained learner (checkpoints/) is refused before anything is written.
+  const fs::path learner = resumed / "checkpoints" / "embedding-seed0.ckpt";
+  const std::string good = readFile(learner), manifest = readFile(resumed / "manifest.json");
+  std::string bad = good;
+  bad[bad.size() / 2] ^= 0x01;
+  skillspace::reports::writeFileAtomic(learner, bad);
+  const Result refused = runSkillspace("run --resume " + resumed.string());
+  EXPECT_EQ(refused.code, 2) << refused.output;
+  EXPECT_NE(refused.output.find(learner.string()), std::string::npos) << refused.output;
+  EXPECT_EQ(readFile(resumed / "manifest.json"), manifest);
+  skillspace::reports::writeFileAtomic(learner, good);
   ASSERT_EQ(runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(7)).code, 3);
   const Result r = runSkillspace("run --resume " + resumed.string() + " --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
