@@ -11,7 +11,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <csignal>
+#include <cstdlib>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
@@ -265,6 +268,30 @@ TEST(Resume, AStoppedAndResumedMultigoalRunWritesTheSameCsvBytesAsAStraightRun) 
   EXPECT_EQ(nlohmann::json::parse(manifest).at("resumed").size(), 2u) << manifest;
   fs::remove_all(straight);
   fs::remove_all(resumed);
+}
+
+TEST(Resume, ARunKilledWithSigkillAfterItsFirstCheckpointResumesToTheSameCsvBytes) {
+  const std::string run = "run multigoal --seeds 0 --set 'variants=[\"gaussian\"]'" + kMultigoalBudget +
+                          " --set env_steps=1000 --set eval_period=100";
+  const fs::path straight = tempDir("kill_straight"), killed = tempDir("killed");
+  ASSERT_EQ(runSkillspace(run + " --out " + straight.string()).code, 0);
+  const fs::path pid_file = killed.string() + ".pid";
+  fs::create_directories(killed);
+  ASSERT_EQ(std::system((std::string(SKILLSPACE_BINARY) + " " + run + " --out " + killed.string() +
+                         " >/dev/null 2>&1 & echo $! > " + pid_file.string()).c_str()), 0);
+  const pid_t pid = std::stoi(readFile(pid_file));
+  const fs::path unit = killed / "units" / "gaussian-seed0.ckpt";
+  for (int i = 0; i < 20000 && !fs::exists(unit); ++i) ::usleep(500);
+  ASSERT_TRUE(fs::exists(unit)) << "no checkpoint within 10 s";
+  ::kill(pid, SIGKILL);
+  for (int i = 0; i < 5000 && ::kill(pid, 0) == 0; ++i) ::usleep(1000);  // gone (or a zombie for init to reap)
+  EXPECT_FALSE(fs::exists(killed / "returns.csv")) << "killed before the end";
+  const Result r = runSkillspace("run --resume " + killed.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expectSameRun(straight, killed);
+  fs::remove_all(straight);
+  fs::remove_all(killed);
+  fs::remove(pid_file);
 }
 
 TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
