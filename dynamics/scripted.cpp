@@ -222,6 +222,25 @@ std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double h
   };
 }
 
+std::vector<ScriptSegment> makeRailPushScript(const ManipulationScene& env, double approach_finger_torque) {
+  const SceneConfig& c = env.getConfig();
+  const Eigen::VectorXd o = env.observe();
+  const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
+  const Vec3 g(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]);
+  const double carry_z = c.table_height + c.block_half + 0.04;  // the block's bottom 4 cm above the table
+  const double f = approach_finger_torque;
+  return {
+      {b + Vec3(0, 0, 0.15), 1.5, f},                // above the block on the rail
+      {b, 1.5, f},                                   // descend around it, beside the table
+      {b, 1.0, 0.8},                                 // close
+      {Vec3(b[0], b[1], carry_z), 2.0, 0.8},         // lift along the rail (released at table height)
+      {Vec3(g[0], g[1], carry_z), 2.0, 0.8},         // carry over the table-top centre
+      {g + Vec3(0, 0, 0.01), 1.0, 0.8},              // lower to 1 cm above the resting height
+      {g + Vec3(0, 0, 0.01), 0.5, -0.3},             // open: the block drops onto the table
+      {g + Vec3(0, 0, 0.15), 1.5, -0.3},             // retreat
+  };
+}
+
 }  // namespace skillspace::dynamics
 
 namespace skillspace::dynamics {
@@ -261,6 +280,36 @@ ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes, const IkOpt
   const Eigen::VectorXd o = env.observe();
   return pushToward(env, Vec3(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]), 0.5 * env.getConfig().goal_radius,
                     max_pushes, ik, gains, [](const ScriptResult& r) { return r.final_goal_distance; });
+}
+
+ScriptResult runScriptedRailPush(ManipulationScene& env, double approach_finger_torque, const IkOptions& ik,
+                                 const PdGains& gains) {
+  // Roll the hand by 90° (joint 6, in joint space: IK keeps the roll near its seed) so that no finger
+  // points at the table: smoothstep over 1.5 s, then 1 s holding, fingers open. The hand's roll inertia
+  // (~1e-3 kg m²) is so small that its joint damping (c = 0.1 N m s/rad) swamps the inertia-scaled PD
+  // (time constant c/(K_p I) ≈ 2 s), so the roll joint gets the damping's feed-forward c q̇_d and a
+  // stiffness of 0.5 N m/rad on top (first-order decay K/c = 5 s⁻¹, stable at 20 Hz: 1 − K Δt/c = 0.75).
+  const double dt = env.getConfig().control_period, c5 = env.getConfig().arm.damping[5], k5 = 0.5;
+  const Eigen::VectorXd o = env.observe();
+  std::array<double, kArmDofs> q0{}, qd{}, ud{};
+  for (int j = 0; j < kArmJoints; ++j) q0[j] = o[kObsArmQ + j];
+  const int n = static_cast<int>(std::lround(1.5 / dt)), hold = static_cast<int>(std::lround(1.0 / dt));
+  ScriptResult total;
+  for (int k = 1; k <= n + hold && !total.truncated; ++k) {
+    const double t = std::min(1.0, static_cast<double>(k) / n), ds = 6 * t * (1 - t) / n;  // s = 3t² − 2t³
+    qd = q0, ud = {};
+    qd[5] = q0[5] + 0.5 * M_PI * t * t * (3 - 2 * t);
+    ud[5] = 0.5 * M_PI * ds / dt;
+    Eigen::VectorXd tau = calcPdTorques(env, qd, ud, -0.3, gains);
+    const double lim = env.getConfig().arm.torque_limits[5];
+    tau[5] = std::clamp(tau[5] + c5 * ud[5] + k5 * (qd[5] - env.observe()[kObsArmQ + 5]), -lim, lim);
+    const StepResult r = env.step(tau);
+    ++total.steps;
+    total.truncated = r.truncated;
+  }
+  if (!total.truncated)
+    appendScriptResult(runScript(env, makeRailPushScript(env, approach_finger_torque), ik, gains), &total);
+  return total;
 }
 
 ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg, const IkOptions& ik, const PdGains& gains) {

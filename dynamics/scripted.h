@@ -94,6 +94,15 @@ ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes = 3, const I
 // west), then pushed straight in (runScriptedPush).
 ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg = 225.0, const IkOptions& ik = {},
                                   const PdGains& gains = {});
+// rail-push: grasp the block on its rail, lift it along the rail (the rail lets go at table height), carry
+// it over the table-top centre, lower it, open, retreat. The rail is 3 cm from the table's edge: a fully
+// open finger (tip 7.5 cm from the hand axis) would land on the table, so the hand approaches with the
+// fingers nearly hanging (approach_finger_torque, a small opening torque against gravity) and rolled by
+// 90°, which keeps every finger tip within half its radius of the table edge.
+std::vector<ScriptSegment> makeRailPushScript(const ManipulationScene& env, double approach_finger_torque = -0.01);
+// Rolls the hand by 90° in joint space (1.5 s + 1 s hold), then runs makeRailPushScript.
+ScriptResult runScriptedRailPush(ManipulationScene& env, double approach_finger_torque = -0.01,
+                                 const IkOptions& ik = {}, const PdGains& gains = {});
 // The lift script: open, above the block, descend around it, close, wait, lift by lift_height + 5 cm, hold.
 std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double hold_s = 1.0);
 

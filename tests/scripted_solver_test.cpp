@@ -1,6 +1,7 @@
 // Scripted solvers (dynamics/scripted.h; issue 6): NLopt IK reaches a reachable target, the scripted push
-// ends inside the goal region (push-to-goal, table-push, l-wall), the scripted lift raises the block above
-// the lift threshold, and a grasped block slips < 5 mm in 2 s.
+// ends inside the goal region (push-to-goal, table-push, l-wall), the rail-push script places the block at
+// the table-top centre, the scripted lift raises the block above the lift threshold, and a grasped block
+// slips < 5 mm in 2 s.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -92,6 +93,22 @@ TEST(ScriptedLWallPush, EndsInsideTheGoalRegionAroundTheWalls) {
     EXPECT_LE(r.final_goal_distance, c.goal_radius) << "start angle " << deg << "°, pushes " << r.pushes;
     EXPECT_DOUBLE_EQ(env.calcReward(0, env.observe()), 1.0);  // sparse: inside the goal region
   }
+}
+
+// rail-push (transfer): grasped on its rail, lifted until the rail lets go at table height, carried onto
+// the table and released at the table-top centre (the goal; 3-D distance).
+TEST(ScriptedRailPush, LiftsTheBlockOffTheRailOntoTheTableTopCentre) {
+  ManipulationScene env(makeConfig("rail-push"));
+  const auto& c = env.getConfig();
+  env.resetTo(0, getHomePose(), SimTK::Transform(env.getTask(0).start));
+  ASSERT_TRUE(env.isRailEngaged());
+  const ScriptResult r = runScriptedRailPush(env);
+  EXPECT_FALSE(r.truncated);
+  EXPECT_EQ(env.counters().simulation_errors, 0);
+  EXPECT_FALSE(env.isRailEngaged());  // released at table height
+  EXPECT_LE(r.final_goal_distance, c.goal_radius) << "max tracking error " << r.max_tracking_error;
+  EXPECT_NEAR(env.getBlockTransform().p()[2], env.getTask(0).goal[2], 2e-3);  // resting on the table top
+  EXPECT_GT(env.calcReward(0, env.observe()), 1.0);
 }
 
 TEST(ScriptedLift, RaisesTheBlockAboveTheLiftThresholdAndTheGraspSlipsLessThan5mmIn2s) {
