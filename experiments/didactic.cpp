@@ -88,7 +88,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
         {"training.csv",
          {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
           "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"}}};
-    RunUnits units(ctx.dir, ctx.resume);
+    RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
     std::vector<UnitRows> rows;
 
     const auto layout = dynamics::makeTaskLayout(c.env);

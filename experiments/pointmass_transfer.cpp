@@ -61,7 +61,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
                               {"pretrain.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean"}},
                               {"z_trace.csv", zh},
                               {"nlopt_search.csv", nh}};
-    RunUnits units(ctx.dir, ctx.resume);
+    RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
     std::vector<UnitRows> rows;
     auto checkpointPath = [&](const std::string& variant, int seed) {
       return ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");

@@ -89,7 +89,8 @@ void RunProgress::set(std::int64_t done) {
   progress_->set(done - skipped_);
 }
 
-RunUnits::RunUnits(const fs::path& run_dir, bool resume) : dir_(directory(run_dir)) {
+RunUnits::RunUnits(const fs::path& run_dir, bool resume, std::string config)
+    : dir_(directory(run_dir)), config_(std::move(config)) {
   if (!resume) {
     remove(run_dir);
     return;
@@ -97,11 +98,16 @@ RunUnits::RunUnits(const fs::path& run_dir, bool resume) : dir_(directory(run_di
   if (!fs::is_directory(dir_)) return;
   for (const auto& entry : fs::directory_iterator(dir_)) {
     if (entry.path().extension() != ".ckpt") continue;  // a stale "<unit>.ckpt.tmp" of a crash is ignored
+    const std::string fix = "; the file is left as it is: delete " + entry.path().string() +
+                            " to rerun its unit from the start, or rerun the whole study with --force";
     try {
-      saved_.emplace(entry.path().stem().string(), agent::Checkpoint::read(entry.path().string()));
+      auto ck = agent::Checkpoint::read(entry.path().string());
+      if (!config_.empty() && ck.has("study/config") && ck.getString("study/config") != config_)
+        throw ConfigError("--resume: " + entry.path().string() + " was written under another config than " +
+                          (run_dir / "config.toml").string() + " (was it edited?)" + fix);
+      saved_.emplace(entry.path().stem().string(), std::move(ck));
     } catch (const agent::CheckpointError& e) {
-      throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: delete " +
-                        entry.path().string() + " to rerun its unit from the start, or rerun the whole study with --force");
+      throw ConfigError(std::string("--resume: ") + e.what() + fix);
     }
   }
 }
@@ -120,6 +126,7 @@ void RunUnits::save(const std::string& unit, agent::Checkpoint ck, const UnitRow
   fs::create_directories(dir_);
   rows.save(ck);
   ck.putInt("study/done", done ? 1 : 0);
+  ck.putString("study/config", config_);
   ck.write((dir_ / (unit + ".ckpt")).string());
   countCheckpointForStopHook();
 }

@@ -4,6 +4,7 @@
 // memory (UnitRows) and its state in RUN_DIR/units/<unit>.ckpt, a checkpoint of agent/checkpoint.h (magic,
 // version, CRC-32, atomic write) with the sections
 //   study/done           1 once the unit has finished (the file then holds its rows only)
+//   study/config         the run's resolved config (a resume under another one is refused)
 //   study/rows/<file>    the unit's rows of each CSV file so far, as CSV lines (no header)
 //   study/<other>        the study's own state (its evaluation RNG, the last evaluation boundary)
 //   everything else      the Trainer (agent/learner_checkpoint.h, with the replay: in deterministic mode the
@@ -82,9 +83,10 @@ class RunProgress {
 class RunUnits {
  public:
   // resume = false: a fresh run; the units/ of an earlier run in `run_dir` (--force) are removed.
-  // resume = true: reads and checks every units/*.ckpt at once; a truncated or corrupt one throws
-  // ConfigError naming the file, before anything is written (the file is left as it is).
-  RunUnits(const std::filesystem::path& run_dir, bool resume);
+  // resume = true: reads and checks every units/*.ckpt at once; a truncated or corrupt one, or one written
+  // under another resolved config than `config` (config.toml edited by hand), throws ConfigError naming
+  // the file (the file is left as it is). `config` is stored in every unit file (study/config).
+  RunUnits(const std::filesystem::path& run_dir, bool resume, std::string config = "");
   // The saved state of a unit, nullptr when there is none (the unit starts from scratch).
   const agent::Checkpoint* find(const std::string& unit) const;
   bool isDone(const std::string& unit) const;
@@ -97,6 +99,7 @@ class RunUnits {
 
  private:
   std::filesystem::path dir_;
+  std::string config_;
   std::map<std::string, agent::Checkpoint> saved_;
 };
 

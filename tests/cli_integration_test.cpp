@@ -399,6 +399,12 @@ TEST(Resume, MissingDirectoriesAndChangedConfigsAreRefusedWithExitTwo) {
   r = runSkillspace("run two-goal --resume " + d.string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("holds a run of multigoal"), std::string::npos) << r.output;
+  std::string config = readFile(d / "config.toml");
+  config.replace(config.find("eval_episodes = 1\n"), 17, "eval_episodes = 2");
+  skillspace::reports::writeFileAtomic(d / "config.toml", config);
+  r = runSkillspace("run --resume " + d.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("was written under another config"), std::string::npos) << r.output;
   r = runSkillspace("run");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("--resume"), std::string::npos) << r.output;
