@@ -3,11 +3,12 @@
 # OUT/seed-<s>/. Resumable: a seed whose manifest.json says "success" is skipped; a failed or
 # interrupted one with checkpoints (units/) is continued with `skillspace run --resume`, one without (or
 # whose checkpoints --resume refuses) is run again from the start (--force replaces its files).
+# `skillspace report OUT` then aggregates the seeds into OUT (CSVs, config.toml, summary.md over all seeds).
 #   experiments/scripts/run_seeds.sh STUDY|FILE.toml OUT [SEEDS (default 0-4)] [extra skillspace run args...]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${SKILLSPACE_BIN:-$here/build/skillspace}
-[[ $# -ge 2 ]] || { sed -n '2,6p' "$0" >&2; exit 2; }
+[[ $# -ge 2 ]] || { sed -n '2,7p' "$0" >&2; exit 2; }
 study=$1 out=$2 seeds=${3:-0-4}
 shift $(( $# >= 3 ? 3 : 2 ))
 jobs=${SKILLSPACE_JOBS:-$(nproc)}

@@ -2,7 +2,8 @@
 # The sweep of sweep.sh (every combination of the given --set values × seeds) submitted as one SLURM job
 # array, one array task per seed × combination, each into OUT/<key=value,...>/seed-<s>/ as sweep.sh does.
 # Resumable: runs whose manifest.json says "success" are left out of the array (and a task re-checks
-# before it starts), so submitting the same command again runs only what is missing or failed.
+# before it starts; one with checkpoints continues with `skillspace run --resume`), so submitting the same
+# command again runs only what is missing or failed.
 #   experiments/scripts/sweep_slurm.sh STUDY OUT SEEDS AXIS... [-- SBATCH_OPTION...]
 #   e.g. sweep_slurm.sh pointmass-random out/sw 0-4 "episodes=100,200" "env.goal_radius=0.25,0.3" -- --wait
 # AXIS is key=v1,v2,... (a dotted config key and comma-separated TOML values). OUT, the binary and a
@@ -10,11 +11,12 @@
 # (--partition, --time, --wait, ...). Env: SKILLSPACE_BIN (default build/skillspace), SKILLSPACE_ARRAY_LIMIT
 # (max tasks running at once, sbatch's --array=...%N). Per submission it writes OUT/.slurm/tasks.<random>.tsv
 # (array index -> run directory, seed, --set values) and task logs OUT/.slurm/logs/<job>_<index>.out.
-# `skillspace report OUT/<key=value,...>/seed-<s>` regenerates a run's summary.md and figures.
+# `skillspace report OUT/<key=value,...>/seed-<s>` regenerates a run's summary.md and figures;
+# `skillspace report OUT` aggregates every combination over its seeds and writes OUT/sweep.md.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
-usage() { sed -n '2,13p' "$0" >&2; exit 2; }
+usage() { sed -n '2,15p' "$0" >&2; exit 2; }
 run_args=() sbatch_args=()
 while [[ $# -gt 0 ]]; do
   if [[ $1 == -- ]]; then shift; sbatch_args=("$@"); break; fi
