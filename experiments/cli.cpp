@@ -159,6 +159,9 @@ int doResume(const RunArgs& a, bool threads_given) {
   auto study = makeStudy(study_name);
   study->configure(table);
   checkUnitCheckpoints(dir);  // a corrupt checkpoint is refused before anything is written
+  if (rm.manifest.git_revision != SKILLSPACE_GIT_REVISION)
+    std::cerr << "skillspace: note: " << dir.string() << " was started by git " << rm.manifest.git_revision
+              << ", this is git " << SKILLSPACE_GIT_REVISION << "; a resumed run equals a straight one only for the same build\n";
   rm.resumed.push_back(reports::nowIso8601());
   if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << rm.resumed.size() << ")\n";
   return executeRun(*study, dir, rm, a, true);
