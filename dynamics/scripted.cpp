@@ -222,6 +222,33 @@ std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double h
   };
 }
 
+std::vector<ScriptSegment> makeSpringWallScript(const ManipulationScene& env, double string_lead, double hold_s) {
+  const SceneConfig& c = env.getConfig();
+  const SceneTask& task = env.getTask(env.task());
+  const Eigen::VectorXd o = env.observe();
+  const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
+  const Vec3 g(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]);
+  // Aim string_lead beyond the goal, away from the anchor: the PD lags behind the string's pull.
+  Vec3 away = g - task.anchor;
+  away[2] = 0;
+  const Vec3 aim = g + string_lead * away / away.norm();
+  double top = 0;  // the highest obstacle
+  for (int i : task.boxes) {
+    const StaticBox& box = env.getBoxes()[i];
+    top = std::max(top, box.X_GC.p()[2] + box.half[2]);
+  }
+  const double carry_z = top + c.block_half + 0.04;  // the block's bottom 4 cm above the wall
+  return {
+      {b + Vec3(0, 0, 0.15), 1.5, -0.3},                   // above the block, fingers open
+      {b, 1.5, -0.3},                                      // descend around it
+      {b, 1.0, 0.8},                                       // close
+      {Vec3(b[0], b[1], carry_z), 1.5, 0.8},               // lift
+      {Vec3(aim[0], aim[1], carry_z), 2.5, 0.8},           // carry over the wall
+      {Vec3(aim[0], aim[1], g[2] + 0.003), 1.5, 0.8},      // lower to just above the floor
+      {Vec3(aim[0], aim[1], g[2] + 0.003), hold_s, 0.8},   // hold against the string
+  };
+}
+
 std::vector<ScriptSegment> makeRailPushScript(const ManipulationScene& env, double approach_finger_torque) {
   const SceneConfig& c = env.getConfig();
   const Eigen::VectorXd o = env.observe();

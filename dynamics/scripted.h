@@ -94,6 +94,12 @@ ScriptResult runScriptedPush(ManipulationScene& env, int max_pushes = 3, const I
 // west), then pushed straight in (runScriptedPush).
 ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg = 225.0, const IkOptions& ik = {},
                                   const PdGains& gains = {});
+// spring-wall: the string (anchored at the start, shorter than the start–goal distance) pulls the block
+// back from the goal with more than static friction can hold, so the block is grasped, lifted over the
+// wall, carried to the goal and held there just above the floor, string_lead beyond the goal (away from
+// the anchor) to make up for the PD's lag under the string's pull. Run it with runScript.
+std::vector<ScriptSegment> makeSpringWallScript(const ManipulationScene& env, double string_lead = 0.045,
+                                                double hold_s = 1.0);
 // rail-push: grasp the block on its rail, lift it along the rail (the rail lets go at table height), carry
 // it over the table-top centre, lower it, open, retreat. The rail is 3 cm from the table's edge: a fully
 // open finger (tip 7.5 cm from the hand axis) would land on the table, so the hand approaches with the

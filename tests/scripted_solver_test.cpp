@@ -1,7 +1,7 @@
 // Scripted solvers (dynamics/scripted.h; issue 6): NLopt IK reaches a reachable target, the scripted push
 // ends inside the goal region (push-to-goal, table-push, l-wall), the rail-push script places the block at
-// the table-top centre, the scripted lift raises the block above the lift threshold, and a grasped block
-// slips < 5 mm in 2 s.
+// the table-top centre, the spring-wall script holds it in the goal region, the scripted lift raises the
+// block above the lift threshold, and a grasped block slips < 5 mm in 2 s.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -109,6 +109,19 @@ TEST(ScriptedRailPush, LiftsTheBlockOffTheRailOntoTheTableTopCentre) {
   EXPECT_LE(r.final_goal_distance, c.goal_radius) << "max tracking error " << r.max_tracking_error;
   EXPECT_NEAR(env.getBlockTransform().p()[2], env.getTask(0).goal[2], 2e-3);  // resting on the table top
   EXPECT_GT(env.calcReward(0, env.observe()), 1.0);
+}
+
+// spring-wall (transfer): carried over the wall against the string and held inside the goal region.
+TEST(ScriptedSpringWall, CarriesTheBlockOverTheWallAndHoldsItInTheGoalRegion) {
+  ManipulationScene env(makeConfig("spring-wall"));
+  const auto& c = env.getConfig();
+  env.resetTo(0, getHomePose(), SimTK::Transform(env.getTask(0).start));
+  const ScriptResult r = runScript(env, makeSpringWallScript(env));
+  EXPECT_FALSE(r.truncated);
+  EXPECT_EQ(env.counters().simulation_errors, 0);
+  EXPECT_GT(r.max_block_rise, 0.08);  // over the wall (8 cm high)
+  EXPECT_LE(r.final_goal_distance, c.goal_radius) << "max tracking error " << r.max_tracking_error;
+  EXPECT_DOUBLE_EQ(env.calcReward(0, env.observe()), 1.0);  // sparse: inside the goal region
 }
 
 TEST(ScriptedLift, RaisesTheBlockAboveTheLiftThresholdAndTheGraspSlipsLessThan5mmIn2s) {
