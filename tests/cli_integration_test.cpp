@@ -300,11 +300,11 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
       " --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200 --set transfer.eval_period=100"
       " --set transfer.eval_episodes=1 --set transfer.learner.trainer.warmup_steps=50"
       " --set transfer.nlopt_search.budget_episodes=4 --set transfer.nlopt_search.episodes_per_candidate=1"
-      " --set transfer.nlopt_search.fresh_episodes=1";
+      " --set transfer.nlopt_search.fresh_episodes=1 --set 'methods=[\"embedding\", \"task-id\", \"nlopt-search\"]'";
   const fs::path straight = tempDir("pt_straight"), resumed = tempDir("pt_resumed");
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + straight.string()).code, 0);
-  // Per seed: 3 pre-trainings x (checkpoints at 100, 200 and done), then 10 transfers. Stop in the second
-  // pre-training, then in the transfers, then finish.
+  // Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers.
+  // Stop in the second pre-training; then after the last transfer, before the CSVs; then finish.
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + resumed.string(), stopAfter(5)).code, 3);
   // A corrupt pre-trained learner (checkpoints/) is refused before anything is written.
   const fs::path learner = resumed / "checkpoints" / "embedding-seed0.ckpt";
@@ -318,6 +318,7 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
   EXPECT_EQ(readFile(resumed / "manifest.json"), manifest);
   skillspace::reports::writeFileAtomic(learner, good);
   ASSERT_EQ(runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(7)).code, 3);
+  EXPECT_FALSE(fs::exists(resumed / "transfer.csv"));
   const Result r = runSkillspace("run --resume " + resumed.string() + " --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv", "summary.md",
