@@ -56,10 +56,20 @@ struct RunArgs {
   std::string seeds;
   std::vector<std::string> sets;
   int threads = 1;
+  std::string jobs;  // --jobs N as given ("" when not given)
   bool quiet = false;
   bool force = false;
   std::string resume;  // --resume RUN_DIR
 };
+
+// --jobs: "" (not given) is 1; N ≥ 1 runs up to N units at once; 0 one per hardware thread.
+int parseJobs(const std::string& text) {
+  if (text.empty()) return 1;
+  if (text.find_first_not_of("0123456789") != std::string::npos || text.size() > 4 || std::stoi(text) > 1024)
+    throw ConfigError("--jobs \"" + text + "\": expected an integer in [0, 1024] (the units run at once; 0: one per "
+                      "hardware thread)");
+  return resolveJobs(std::stoi(text));
+}
 
 // Loads the config table: a study name (its embedded defaults) or a TOML file.
 toml::table loadTable(const std::string& target, std::string& study_name) {
@@ -102,6 +112,7 @@ int executeRun(Study& study, const fs::path& dir, ResumableManifest& rm, const R
   ctx.dir = dir;
   ctx.seeds = study.seeds();
   ctx.threads = m.threads;
+  ctx.jobs = rm.jobs;
   ctx.quiet = a.quiet;
   ctx.resume = resume;
   ctx.log = &std::cerr;
@@ -162,6 +173,8 @@ int doResume(const RunArgs& a, bool threads_given) {
   if (rm.manifest.git_revision != SKILLSPACE_GIT_REVISION)
     std::cerr << "skillspace: note: " << dir.string() << " was started by git " << rm.manifest.git_revision
               << ", this is git " << SKILLSPACE_GIT_REVISION << "; a resumed run equals a straight one only for the same build\n";
+  // The output does not depend on --jobs: a resume may use another one (default: the run's own).
+  if (!a.jobs.empty()) rm.jobs = parseJobs(a.jobs);
   rm.resumed.push_back(reports::nowIso8601());
   if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << rm.resumed.size() << ")\n";
   return executeRun(*study, dir, rm, a, true);
@@ -169,6 +182,7 @@ int doResume(const RunArgs& a, bool threads_given) {
 
 int doRun(const RunArgs& a, const std::string& command_line, bool threads_given) {
   if (!a.resume.empty()) return doResume(a, threads_given);
+  const int jobs = parseJobs(a.jobs);  // bad --jobs is refused before anything is written
   if (a.target.empty())
     throw ConfigError("run: name a STUDY (see `skillspace list`) or a FILE.toml, or pass --resume RUN_DIR to continue a run");
   std::string study_name;
@@ -193,6 +207,7 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
   m.command_line = command_line;
   m.seeds = study->seeds();
   m.threads = a.threads;
+  rm.jobs = jobs;
   m.cpu_model = reports::readCpuModel();
   m.hostname = reports::readHostname();
   m.start_time = reports::nowIso8601();
@@ -242,6 +257,10 @@ int runCli(int argc, char** argv) {
   run->add_option("--seeds", run_args.seeds, "Seeds, e.g. 0-4 or 0,3,7 (default: the config's `seeds`)");
   run->add_option("--set", run_args.sets, "Override a config value: --set key.sub=value (repeatable; TOML value)");
   run->add_option("--threads", run_args.threads, "Actor threads of the learning studies (1: the deterministic mode, bit-identical per seed; N > 1: threaded, not bit-identical)")->check(CLI::Range(1, 256));
+  run->add_option("--jobs", run_args.jobs,
+                  "Units (seed x variant runs) run at once in worker threads (default 1; 0: one per hardware thread); "
+                  "the output does not depend on it; with --threads T a run uses up to jobs x T actor threads")
+      ->type_name("N");
   run->add_flag("--quiet", run_args.quiet, "No progress output");
   run->add_flag("--force", run_args.force, "Overwrite a run directory that holds an earlier run");
   run->add_option("--resume", run_args.resume,

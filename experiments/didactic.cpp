@@ -70,7 +70,8 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     config_ = c;
   }
 
-  // One unit per variant × seed (experiments/resume.h), checkpointed at every evaluation boundary.
+  // One unit per variant × seed (experiments/resume.h), checkpointed at every evaluation boundary; up to
+  // ctx.jobs of them at once.
   void run(RunContext& ctx) override {
     const auto& c = config_;
     dynamics::PointMass probe(c.env);
@@ -89,81 +90,93 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
          {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
           "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"}}};
     RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
-    std::vector<UnitRows> rows;
 
     const auto layout = dynamics::makeTaskLayout(c.env);
     std::vector<analysis::GoalRegion> goals;
     for (const auto& g : layout.goals) goals.push_back({g.x, g.y, c.env.goal_radius});
 
+    // The units in their fixed order (the order of the CSV rows), with what earlier processes did.
+    struct Unit {
+      std::string variant, name;
+      int seed;
+    };
+    std::vector<Unit> list;
+    for (const auto& variant : c.variants)
+      for (int seed : ctx.seeds) list.push_back({variant, variant + "-seed" + std::to_string(seed), seed});
     const std::int64_t per_run = c.env_steps;
-    RunProgress progress(name(), per_run * std::int64_t(c.variants.size() * ctx.seeds.size()), ctx.quiet, *ctx.log);
-    std::int64_t base = 0;
-    for (const auto& variant : c.variants) {
+    RunProgress progress(name(), per_run * std::int64_t(list.size()), ctx.quiet, *ctx.log);
+    std::vector<UnitRows> rows(list.size(), UnitRows(schema));
+    std::vector<std::size_t> todo;
+    for (std::size_t u = 0; u < list.size(); ++u) {
+      const agent::Checkpoint* saved = units.find(list[u].name);
+      if (saved) rows[u].load(*saved);
+      if (units.isDone(list[u].name)) progress.skip(u, per_run);
+      else if (saved)  // the steps its Trainer had (study/env_steps; older files: the evaluation boundary)
+        progress.skip(u, saved->has("study/env_steps") ? saved->getInt("study/env_steps") : saved->getInt("study/eval_target"));
+      if (!units.isDone(list[u].name)) todo.push_back(u);
+    }
+
+    // Up to --jobs units at once: each has its own environments, Trainer, RNGs and rows.
+    runUnitsInParallel(ctx.jobs, todo.size(), [&](std::size_t k) {
+      const std::size_t u = todo[k];
+      const std::string& variant = list[u].variant;
+      const std::string& unit = list[u].name;
+      const int seed = list[u].seed;
       agent::LearnerConfig lc = c.learnerFor(variant);
       if (ctx.threads > 1) {  // --threads N: N actor threads (threaded mode is not bit-identical per seed)
         lc.trainer.deterministic = false;
         lc.actor.threads = ctx.threads;
       }
-      for (int seed : ctx.seeds) {
-        const std::string unit = variant + "-seed" + std::to_string(seed);
-        UnitRows& out = rows.emplace_back(schema);
-        const agent::Checkpoint* saved = units.find(unit);
-        if (saved) out.load(*saved);
-        if (units.isDone(unit)) {
-          base += per_run;
-          progress.skip(base);
-          continue;
+      UnitRows& out = rows[u];
+      const agent::Checkpoint* saved = units.find(unit);
+      dynamics::PointMass env(c.env), eval_env(c.env);
+      agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
+      Rng eval_rng(static_cast<std::uint64_t>(seed) * 7919u + 17u);
+      const std::string study = name();
+      auto evaluate = [&](std::int64_t steps) {
+        for (int task = 0; task < T; ++task) {
+          std::vector<double> r;
+          for (int e = 0; e < c.eval_episodes; ++e) r.push_back(trainer.runEpisode(eval_env, task, eval_rng).episode_return);
+          const auto a = analysis::aggregate(r);
+          out.row("returns.csv", {study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
         }
-        dynamics::PointMass env(c.env), eval_env(c.env);
-        agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
-        Rng eval_rng(static_cast<std::uint64_t>(seed) * 7919u + 17u);
-        const std::string study = name();
-        auto evaluate = [&](std::int64_t steps) {
-          for (int task = 0; task < T; ++task) {
-            std::vector<double> r;
-            for (int e = 0; e < c.eval_episodes; ++e) r.push_back(trainer.runEpisode(eval_env, task, eval_rng).episode_return);
-            const auto a = analysis::aggregate(r);
-            out.row("returns.csv", {study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
-          }
-        };
-        auto on_metrics = [&](const agent::TrainMetrics& m) {
-          const double h = m.embedding_entropy.size() ? m.embedding_entropy.mean() : NAN;
-          out.row("training.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
-                                   m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
-                                   (long long)m.skipped_updates, h});
-          if (!trainer.learner().config().hasLatent()) return;
-          analysis::EmbeddingParams p = embeddingParams(trainer.learner());
-          const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
-          for (int i = 0; i < K.rows(); ++i)
-            for (int j = 0; j < K.cols(); ++j)
-              if (i != j) out.row("kl.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
-        };
-        auto on_progress = [&](std::int64_t steps, std::int64_t) { progress.set(base + steps); };
-        // The evaluation boundaries: min(P, N), min(2P, N), ..., N; a checkpoint after each but the last.
-        std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);
-        if (saved) {
-          agent::restoreTrainer(trainer, *saved);
-          saved->getRng("study/eval_rng", eval_rng);
-          progress.skip(base + trainer.envSteps());
-          target = std::min<std::int64_t>(saved->getInt("study/eval_target") + c.eval_period, per_run);
-        } else {
-          evaluate(0);
-        }
-        for (;; target = std::min(target + c.eval_period, per_run)) {
-          trainer.train(env, target, on_metrics, on_progress);
-          evaluate(trainer.envSteps());
-          if (target >= per_run) break;
-          agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
-          ck.putRng("study/eval_rng", eval_rng);
-          ck.putInt("study/eval_target", target);
-          units.save(unit, std::move(ck), out, false);
-        }
-        finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
-        units.save(unit, agent::Checkpoint{}, out, true);
-        base += per_run;
-        progress.set(base);
+      };
+      auto on_metrics = [&](const agent::TrainMetrics& m) {
+        const double h = m.embedding_entropy.size() ? m.embedding_entropy.mean() : NAN;
+        out.row("training.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
+                                 m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
+                                 (long long)m.skipped_updates, h});
+        if (!trainer.learner().config().hasLatent()) return;
+        analysis::EmbeddingParams p = embeddingParams(trainer.learner());
+        const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
+        for (int i = 0; i < K.rows(); ++i)
+          for (int j = 0; j < K.cols(); ++j)
+            if (i != j) out.row("kl.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
+      };
+      auto on_progress = [&](std::int64_t steps, std::int64_t) { progress.set(u, steps); };
+      // The evaluation boundaries: min(P, N), min(2P, N), ..., N; a checkpoint after each but the last.
+      std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);
+      if (saved) {
+        agent::restoreTrainer(trainer, *saved);
+        saved->getRng("study/eval_rng", eval_rng);
+        target = std::min<std::int64_t>(saved->getInt("study/eval_target") + c.eval_period, per_run);
+      } else {
+        evaluate(0);
       }
-    }
+      for (;; target = std::min(target + c.eval_period, per_run)) {
+        trainer.train(env, target, on_metrics, on_progress);
+        evaluate(trainer.envSteps());
+        if (target >= per_run) break;
+        agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
+        ck.putRng("study/eval_rng", eval_rng);
+        ck.putInt("study/eval_target", target);
+        ck.putInt("study/env_steps", trainer.envSteps());
+        units.save(unit, std::move(ck), out, false);
+      }
+      finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
+      units.save(unit, agent::Checkpoint{}, out, true);
+      progress.set(u, per_run);
+    });
     writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
@@ -201,7 +214,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
 
   void finalRollouts(agent::Trainer& trainer, dynamics::PointMass& env, Rng& rng, const std::string& study,
                      const std::string& variant, int seed, int T, const std::vector<analysis::GoalRegion>& goals,
-                     UnitRows& out) {
+                     UnitRows& out) const {
     const auto& c = config_;
     const auto& learner = trainer.learner();
     const int H = learner.config().inference.history;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <ostream>
 #include <set>
 #include <sstream>
@@ -43,7 +44,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
 
   // Units (experiments/resume.h), per seed: "pretrain-<variant>-seed<s>" for each pre-training variant,
   // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>", whose
-  // state is only its rows once finished (an unfinished transfer is rerun from its start).
+  // state is only its rows once finished (an unfinished transfer is rerun from its start). Up to ctx.jobs
+  // units at once: every pre-training, then every transfer.
   void run(RunContext& ctx) override {
     const auto& c = config_;
     std::set<std::string> variants;
@@ -62,12 +64,12 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
                               {"z_trace.csv", zh},
                               {"nlopt_search.csv", nh}};
     RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
-    std::vector<UnitRows> rows;
     auto checkpointPath = [&](const std::string& variant, int seed) {
       return ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
     };
     // A finished pre-training's learner comes from its checkpoints/ file: read them all before running
-    // anything, so that a corrupt one is refused (exit 2) before any work.
+    // anything, so that a corrupt one is refused (exit 2) before any work. The others fill their slots here
+    // as their pre-training finishes.
     std::map<std::pair<std::string, int>, std::unique_ptr<agent::SkillLearner>> finished;
     for (int seed : ctx.seeds)
       for (const auto& variant : variants)
@@ -78,81 +80,107 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
                               variant + "-seed" + std::to_string(seed) + ".ckpt to rerun that pre-training, or rerun the study with --force");
           }
 
-    RunProgress progress(name(), total, ctx.quiet, *ctx.log);
-    std::int64_t base = 0;
-    std::filesystem::create_directories(ctx.dir / "checkpoints");
+    // The units in their fixed order (the order of the CSV rows): per seed its pre-trainings, then its
+    // transfers. They run in two phases, each up to --jobs units at once: every pre-training, then every
+    // transfer (so a transfer starts after its seed's pre-trainings are done).
+    struct Unit {
+      std::string name, variant, task, method;  // a pre-training has a variant, a transfer a task and method
+      int seed;
+    };
+    std::vector<Unit> list;
     for (int seed : ctx.seeds) {
-      // Pre-training on four-directions, one learner per variant the methods need.
-      std::map<std::string, std::unique_ptr<agent::SkillLearner>> pretrained;
-      dynamics::PointMassConfig pre_env_config = c.env;
-      pre_env_config.task_set = "four-directions";
-      for (const auto& variant : variants) {
-        const std::string unit = "pretrain-" + variant + "-seed" + std::to_string(seed);
-        const auto path = checkpointPath(variant, seed);
-        UnitRows& out = rows.emplace_back(schema);
-        const agent::Checkpoint* saved = units.find(unit);
-        if (saved) out.load(*saved);
-        ctx.outputs.push_back("checkpoints/" + path.filename().string());
-        base += c.pretrain_steps;
-        if (units.isDone(unit)) {
-          pretrained[variant] = std::move(finished.at({variant, seed}));
-          progress.skip(base);
-          continue;
-        }
-        dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
-        agent::LearnerConfig lc = c.pretrain;
-        lc.variant = variant;
-        if (ctx.threads > 1) {  // --threads N: N actor threads (not bit-identical per seed)
-          lc.trainer.deterministic = false;
-          lc.actor.threads = ctx.threads;
-        }
-        agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
-        // train() in chunks of checkpoint_period steps learns exactly as one call (agent/learner_checkpoint.h).
-        std::int64_t target = std::min<std::int64_t>(c.checkpoint_period, c.pretrain_steps);
-        if (saved) {
-          agent::restoreTrainer(trainer, *saved);
-          target = std::min<std::int64_t>(saved->getInt("study/pretrain_target") + c.checkpoint_period, c.pretrain_steps);
-        }
-        const std::int64_t unit_base = base - c.pretrain_steps;
-        if (saved) progress.skip(unit_base + trainer.envSteps());
-        for (;; target = std::min<std::int64_t>(target + c.checkpoint_period, c.pretrain_steps)) {
-          trainer.train(env, target, {}, [&](std::int64_t s, std::int64_t) { progress.set(unit_base + s); });
-          if (target >= c.pretrain_steps) break;
-          agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
-          ck.putInt("study/pretrain_target", target);
-          units.save(unit, std::move(ck), out, false);
-        }
-        Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
-        for (int task = 0; task < env.spec().task_count; ++task) {
-          double r = 0;
-          for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
-          out.row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
-        }
-        agent::saveTrainerCheckpoint(trainer, path, false);
-        pretrained[variant] = agent::loadSkillLearner(path);
-        units.save(unit, agent::Checkpoint{}, out, true);
-        progress.set(base);
-      }
-      // Transfer.
-      for (const auto& task : c.tasks) {
-        dynamics::PointMassConfig env_config = c.env;
-        env_config.task_set = task;
-        dynamics::PointMass new_task(env_config);
-        for (const auto& method : c.methods) {
-          const std::string unit = "transfer-" + task + "-" + method + "-seed" + std::to_string(seed);
-          UnitRows& out = rows.emplace_back(schema);
-          base += c.transfer.env_steps;
-          if (units.isDone(unit)) {
-            out.load(*units.find(unit));
-            progress.skip(base);
-            continue;
-          }
-          transferUnit(task, method, seed, new_task, pretrained, out, progress, base - c.transfer.env_steps);
-          units.save(unit, agent::Checkpoint{}, out, true);
-          progress.set(base);
-        }
-      }
+      for (const auto& variant : variants)
+        list.push_back({"pretrain-" + variant + "-seed" + std::to_string(seed), variant, "", "", seed});
+      for (const auto& task : c.tasks)
+        for (const auto& method : c.methods)
+          list.push_back({"transfer-" + task + "-" + method + "-seed" + std::to_string(seed), "", task, method, seed});
     }
+    RunProgress progress(name(), total, ctx.quiet, *ctx.log);
+    std::vector<UnitRows> rows(list.size(), UnitRows(schema));
+    std::vector<std::size_t> pretrain_todo, transfer_todo;
+    for (std::size_t u = 0; u < list.size(); ++u) {
+      const Unit& unit = list[u];
+      const bool pre = !unit.variant.empty();
+      const agent::Checkpoint* saved = units.find(unit.name);
+      if (pre) {
+        ctx.outputs.push_back("checkpoints/" + checkpointPath(unit.variant, unit.seed).filename().string());
+        finished.emplace(std::make_pair(unit.variant, unit.seed), nullptr);  // the slot its unit fills
+      }
+      if (units.isDone(unit.name)) {
+        rows[u].load(*saved);
+        progress.skip(u, pre ? c.pretrain_steps : c.transfer.env_steps);
+        continue;
+      }
+      if (pre && saved) {  // a restored pre-training (an unfinished transfer reruns from its start)
+        rows[u].load(*saved);
+        progress.skip(u, saved->has("study/env_steps") ? saved->getInt("study/env_steps") : saved->getInt("study/pretrain_target"));
+      }
+      (pre ? pretrain_todo : transfer_todo).push_back(u);
+    }
+
+    std::filesystem::create_directories(ctx.dir / "checkpoints");
+    // Pre-training on four-directions, one learner per variant the methods need and seed.
+    dynamics::PointMassConfig pre_env_config = c.env;
+    pre_env_config.task_set = "four-directions";
+    runUnitsInParallel(ctx.jobs, pretrain_todo.size(), [&](std::size_t k) {
+      const std::size_t u = pretrain_todo[k];
+      const std::string& unit = list[u].name;
+      const std::string& variant = list[u].variant;
+      const int seed = list[u].seed;
+      const auto path = checkpointPath(variant, seed);
+      UnitRows& out = rows[u];
+      const agent::Checkpoint* saved = units.find(unit);
+      dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
+      agent::LearnerConfig lc = c.pretrain;
+      lc.variant = variant;
+      if (ctx.threads > 1) {  // --threads N: N actor threads (not bit-identical per seed)
+        lc.trainer.deterministic = false;
+        lc.actor.threads = ctx.threads;
+      }
+      agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
+      // train() in chunks of checkpoint_period steps learns exactly as one call (agent/learner_checkpoint.h).
+      std::int64_t target = std::min<std::int64_t>(c.checkpoint_period, c.pretrain_steps);
+      if (saved) {
+        agent::restoreTrainer(trainer, *saved);
+        target = std::min<std::int64_t>(saved->getInt("study/pretrain_target") + c.checkpoint_period, c.pretrain_steps);
+      }
+      for (;; target = std::min<std::int64_t>(target + c.checkpoint_period, c.pretrain_steps)) {
+        trainer.train(env, target, {}, [&](std::int64_t s, std::int64_t) { progress.set(u, s); });
+        if (target >= c.pretrain_steps) break;
+        agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
+        ck.putInt("study/pretrain_target", target);
+        ck.putInt("study/env_steps", trainer.envSteps());
+        units.save(unit, std::move(ck), out, false);
+      }
+      Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
+      for (int task = 0; task < env.spec().task_count; ++task) {
+        double r = 0;
+        for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
+        out.row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
+      }
+      agent::saveTrainerCheckpoint(trainer, path, false);
+      finished.at({variant, seed}) = agent::loadSkillLearner(path);  // its own slot, made above
+      units.save(unit, agent::Checkpoint{}, out, true);
+      progress.set(u, c.pretrain_steps);
+    });
+    // Transfer. The pre-trained learners are only read (TransferRun copies the one it needs). NLopt's random
+    // generator is global to the library (agent/embedding_search.h), so nlopt-search units run one at a time.
+    std::mutex nlopt_mutex;
+    runUnitsInParallel(ctx.jobs, transfer_todo.size(), [&](std::size_t k) {
+      const std::size_t u = transfer_todo[k];
+      const Unit& unit = list[u];
+      dynamics::PointMassConfig env_config = c.env;
+      env_config.task_set = unit.task;
+      const dynamics::PointMass new_task(env_config);
+      const std::string variant = pretrainVariant(unit.method);
+      const agent::SkillLearner* pretrained = variant.empty() ? nullptr : finished.at({variant, unit.seed}).get();
+      std::unique_lock<std::mutex> lock(nlopt_mutex, std::defer_lock);
+      if (unit.method == "nlopt-search") lock.lock();
+      transferUnit(unit.task, unit.method, unit.seed, new_task, pretrained, rows[u], progress, u);
+      if (lock.owns_lock()) lock.unlock();
+      units.save(unit.name, agent::Checkpoint{}, rows[u], true);
+      progress.set(u, c.transfer.env_steps);
+    });
     writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
@@ -234,21 +262,20 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
 
  private:
   // One transfer run from its start: its learning curve, search result and trace into `out`.
+  // `pretrained`: the learner of the method's pre-training variant (nullptr for flat); `unit`: for progress.
   void transferUnit(const std::string& task, const std::string& method, int seed, const dynamics::PointMass& new_task,
-                    const std::map<std::string, std::unique_ptr<agent::SkillLearner>>& pretrained, UnitRows& out,
-                    RunProgress& progress, std::int64_t base) {
+                    const agent::SkillLearner* pretrained, UnitRows& out, RunProgress& progress, std::size_t unit) const {
     const auto& c = config_;
     agent::TransferConfig tc = c.transfer;
     tc.method = method;
-    const std::string variant = pretrainVariant(method);
     std::unique_ptr<agent::TransferRun> run;
-    if (variant.empty()) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
-    else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained.at(variant), static_cast<std::uint64_t>(seed));
+    if (!pretrained) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
+    else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained, static_cast<std::uint64_t>(seed));
     const auto result = run->run(
         [&](const agent::TransferCurvePoint& p) {
           out.row("transfer.csv", {name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
         },
-        [&](std::int64_t s, std::int64_t) { progress.set(base + std::min<std::int64_t>(s, tc.env_steps)); });
+        [&](std::int64_t s, std::int64_t) { progress.set(unit, std::min<std::int64_t>(s, tc.env_steps)); });
     if (result.search) {
       std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
                                             (long long)result.search->episodes, result.search->search_return,

@@ -1,8 +1,12 @@
 #include "experiments/resume.h"
 
+#include <Eigen/Core>
+#include <atomic>
 #include <cstdlib>
+#include <exception>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <thread>
 
 #include "experiments/config_io.h"
 #include "reports/atomic_file.h"
@@ -19,8 +23,8 @@ void countCheckpointForStopHook() {
     const char* s = std::getenv("SKILLSPACE_STOP_AFTER_CHECKPOINTS");
     return s ? std::strtol(s, nullptr, 10) : 0L;
   }();
-  static long written = 0;
-  if (stop_after > 0 && ++written >= stop_after) std::_Exit(kStoppedExitCode);
+  static std::atomic<long> written{0};  // units on several worker threads write checkpoints
+  if (stop_after > 0 && ++written == stop_after) std::_Exit(kStoppedExitCode);
 }
 
 const std::string kRowsPrefix = "study/rows/";
@@ -77,16 +81,58 @@ void writeUnitCsvs(const fs::path& dir, const CsvSchema& schema, const std::vect
   }
 }
 
-void RunProgress::skip(std::int64_t done) {
-  if (progress_) return set(done);
-  skipped_ = done;
+int resolveJobs(int jobs) {
+  if (jobs > 0) return jobs;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-void RunProgress::set(std::int64_t done) {
+void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work) {
+  if (jobs <= 1 || n <= 1) {
+    for (std::size_t i = 0; i < n; ++i) work(i);
+    return;
+  }
+  Eigen::initParallel();  // Eigen's cache-size statics, before any worker uses Eigen
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr first;
+  std::mutex first_mutex;
+  auto worker = [&] {
+    for (;;) {
+      if (failed) return;
+      const std::size_t i = next++;
+      if (i >= n) return;
+      try {
+        work(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(first_mutex);
+        if (!first) first = std::current_exception();
+        failed = true;
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  const std::size_t count = std::min<std::size_t>(static_cast<std::size_t>(jobs), n);
+  for (std::size_t t = 0; t < count; ++t) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  if (first) std::rethrow_exception(first);
+}
+
+void RunProgress::skip(std::size_t unit, std::int64_t done) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!progress_) skipped_ += done - unit_done_[unit];
+  done_ += done - unit_done_[unit];
+  unit_done_[unit] = done;
+  if (progress_) progress_->set(done_ - skipped_);
+}
+
+void RunProgress::set(std::size_t unit, std::int64_t done) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  done_ += done - unit_done_[unit];
+  unit_done_[unit] = done;
   if (!progress_)
     progress_ = std::make_unique<reports::Progress>(label_ + (skipped_ > 0 ? " (resumed)" : ""), total_ - skipped_,
                                                     quiet_, out_);
-  progress_->set(done - skipped_);
+  progress_->set(done_ - skipped_);
 }
 
 RunUnits::RunUnits(const fs::path& run_dir, bool resume, std::string config)
@@ -159,6 +205,7 @@ ResumableManifest readResumableManifest(const fs::path& dir) {
     m.manifest = reports::manifestFromJson(text, path.string());
     const auto j = nlohmann::json::parse(text);
     m.resumed = j.value("resumed", std::vector<std::string>{});
+    m.jobs = j.value("jobs", 1);
   } catch (const std::exception& e) {
     throw ConfigError(std::string(e.what()) + "; " + dir.string() + " holds no readable run manifest");
   }
@@ -166,9 +213,14 @@ ResumableManifest readResumableManifest(const fs::path& dir) {
 }
 
 void writeResumableManifest(const fs::path& dir, const ResumableManifest& m) {
-  if (m.resumed.empty()) return reports::writeManifest(dir, m.manifest);
-  auto j = nlohmann::ordered_json::parse(reports::toJson(m.manifest));
-  j["resumed"] = m.resumed;
+  const auto base = nlohmann::ordered_json::parse(reports::toJson(m.manifest));
+  nlohmann::ordered_json j;
+  for (const auto& [key, value] : base.items()) {
+    j[key] = value;
+    if (key == "threads") j["jobs"] = m.jobs;
+  }
+  if (!j.contains("jobs")) j["jobs"] = m.jobs;
+  if (!m.resumed.empty()) j["resumed"] = m.resumed;
   reports::writeFileAtomic(dir / "manifest.json", j.dump(2) + "\n");
 }
 

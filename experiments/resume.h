@@ -11,16 +11,22 @@
 //                        resumed unit continues bit for bit)
 // The CSV files are written once, at the end, as the concatenation in unit order of every unit's rows: a
 // straight run and an interrupted and resumed one write the same bytes (deterministic mode, --threads 1).
+// Units are independent (own Trainer, environments, RNGs, UnitRows), so `--jobs N` runs up to N of them at
+// once (runUnitsInParallel); the unit order of the concatenation is fixed, so the bytes do not depend on N.
 // `skillspace run --resume RUN_DIR` skips finished units and continues an unfinished one from its last
 // checkpoint; after the run's manifest says success the units/ directory is removed.
 //
 // Testing hook: SKILLSPACE_STOP_AFTER_CHECKPOINTS=N makes the process exit at once with code 3
-// (kStoppedExitCode, no clean-up, as if killed) right after it wrote its Nth unit checkpoint.
+// (kStoppedExitCode, no clean-up, as if killed) right after it wrote its Nth unit checkpoint (counted over
+// all worker threads: with --jobs > 1 which units had written which checkpoints by then varies).
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -60,23 +66,37 @@ class UnitRows {
 void writeUnitCsvs(const std::filesystem::path& dir, const CsvSchema& schema, const std::vector<UnitRows>& units,
                    std::vector<std::string>& outputs);
 
-// Progress of a run that may be resumed: the work an earlier process did (finished units, a restored unit's
-// steps) is skipped, so that the rate and the ETA are this process's. Without skips, reports::Progress as is.
+// The number of units run at once for `--jobs N`: N, or for 0 the number of hardware threads (at least 1).
+int resolveJobs(int jobs);
+
+// Runs work(i) for every i in [0, n), up to `jobs` at once in worker threads, started in index order
+// (jobs ≤ 1 or n ≤ 1: one after another on this thread). When one throws, no further unit is started, the
+// running ones finish, and the first exception is rethrown.
+void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work);
+
+// Progress of a run of units that may be resumed and may run several units at once (thread-safe): the
+// line shows the sum of the units' work. The work an earlier process did (finished units, a restored
+// unit's steps) is skipped, so that the rate and the ETA are this process's. Without skips,
+// reports::Progress as is.
 class RunProgress {
  public:
   RunProgress(std::string label, std::int64_t total, bool quiet, std::ostream& out)
       : label_(std::move(label)), total_(total), quiet_(quiet), out_(out) {}
-  // `done` (in total) was done before this process; counts only before the first set().
-  void skip(std::int64_t done);
-  // `done` in total; the line shows the work of this process: "<label> (resumed): ... (done − skipped)/(total − skipped)".
-  void set(std::int64_t done);
+  // Unit `unit` had done `done` of its work before this process; call before the units start (a later
+  // skip counts as work of this process).
+  void skip(std::size_t unit, std::int64_t done);
+  // Unit `unit` has done `done` of its work (restored steps included); the line shows the work of this
+  // process: "<label> (resumed): ... (Σ done − skipped)/(total − skipped)".
+  void set(std::size_t unit, std::int64_t done);
 
  private:
   std::string label_;
-  std::int64_t total_, skipped_ = 0;
+  std::int64_t total_, skipped_ = 0, done_ = 0;
   bool quiet_;
   std::ostream& out_;
+  std::map<std::size_t, std::int64_t> unit_done_;
   std::unique_ptr<reports::Progress> progress_;
+  std::mutex mutex_;
 };
 
 // The units/ directory of one run directory.
@@ -91,7 +111,7 @@ class RunUnits {
   const agent::Checkpoint* find(const std::string& unit) const;
   bool isDone(const std::string& unit) const;
   // Writes the unit's state `ck` (the study's sections, perhaps a Trainer's) with its rows; `done` marks it
-  // finished. The file is replaced atomically.
+  // finished. The file is replaced atomically. Thread-safe for distinct units.
   void save(const std::string& unit, agent::Checkpoint ck, const UnitRows& rows, bool done);
   static std::filesystem::path directory(const std::filesystem::path& run_dir) { return run_dir / "units"; }
   // After the run succeeded: removes units/.
@@ -108,10 +128,12 @@ class RunUnits {
 // nothing on disk.
 void checkUnitCheckpoints(const std::filesystem::path& run_dir);
 
-// The manifest with the times of the resumes of the run (the key "resumed", absent when never resumed).
+// The manifest with the times of the resumes of the run (the key "resumed", absent when never resumed) and
+// the key "jobs" (after "threads"): the --jobs, resolved, of the last process that ran it (absent: 1).
 struct ResumableManifest {
   reports::RunManifest manifest;
   std::vector<std::string> resumed;  // ISO 8601 UTC, one per `--resume`
+  int jobs = 1;
 };
 ResumableManifest readResumableManifest(const std::filesystem::path& dir);  // throws ConfigError
 void writeResumableManifest(const std::filesystem::path& dir, const ResumableManifest& m);

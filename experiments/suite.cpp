@@ -49,6 +49,7 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
       m.study = s;
       m.seeds = ctx.seeds;
       m.threads = ctx.threads;
+      rm.jobs = ctx.jobs;  // each study runs its units up to --jobs at once (sub = ctx below)
       m.command_line = "part of the didactic suite in " + ctx.dir.string();
       if (!resume) m.start_time = reports::nowIso8601();
       m.status = "running";

@@ -2,13 +2,15 @@
 // (experiments/resume.h: a run stopped after N unit checkpoints by the testing hook
 // SKILLSPACE_STOP_AFTER_CHECKPOINTS, exit code 3, as if killed, and resumed writes the same CSV bytes as a
 // straight run); `report` over batch outputs (experiments/aggregate_runs.h: OUT/seed-<s>/ runs aggregated
-// into OUT, a sweep's OUT/<combination>/seed-<s>/ runs into OUT/sweep.md).
+// into OUT, a sweep's OUT/<combination>/seed-<s>/ runs into OUT/sweep.md); `run --jobs N` (units in worker
+// threads) writes the same bytes as --jobs 1, straight or stopped and resumed.
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <csignal>
@@ -83,6 +85,18 @@ fs::path firstUnitCheckpoint(const fs::path& dir) {
     if (e.path().extension() == ".ckpt" && (first.empty() || e.path() < first)) first = e.path();
   return first;
 }
+
+// Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers.
+const std::string kTransferTiny =
+    "pointmass-transfer --seeds 0 --quiet --set pretrain_steps=300 --set checkpoint_period=100"
+    " --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200 --set transfer.eval_period=100"
+    " --set transfer.eval_episodes=1 --set transfer.learner.trainer.warmup_steps=50"
+    " --set transfer.nlopt_search.budget_episodes=4 --set transfer.nlopt_search.episodes_per_candidate=1"
+    " --set transfer.nlopt_search.fresh_episodes=1 --set 'methods=[\"embedding\", \"task-id\", \"nlopt-search\"]'";
+const char* kTransferFiles[] = {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv", "summary.md",
+                                "checkpoints/embedding-seed0.ckpt", "checkpoints/task-id-seed0.ckpt"};
+
+int manifestJobs(const fs::path& dir) { return nlohmann::json::parse(readFile(dir / "manifest.json")).at("jobs"); }
 
 const std::string kRandom = "run pointmass-random --quiet --set episodes=3 --set 'task_sets=[\"multigoal\", \"two-goal\"]'";
 
@@ -164,6 +178,10 @@ TEST(Cli, BadInputsExitTwoWithAMessage) {
                         Case{"run pointmass-random --quiet --set episodes=0", "episodes must be an integer in [1"},
                         Case{"run /nonexistent/x.toml", "does not exist"},
                         Case{"run pointmass-random --threads 0", "threads"},
+                        Case{"run multigoal --quiet --jobs=-1", "--jobs \"-1\": expected an integer in [0, 1024]"},
+                        Case{"run multigoal --quiet --jobs -1", "--jobs"},
+                        Case{"run multigoal --quiet --jobs two", "--jobs \"two\": expected an integer"},
+                        Case{"run multigoal --quiet --jobs 2000", "--jobs \"2000\""},
                         Case{"frobnicate", ""},
                         Case{"report /nonexistent", "not a run directory"},
                         Case{"bench no-such-bench", "unknown benchmark"}}) {
@@ -295,12 +313,7 @@ TEST(Resume, ARunKilledWithSigkillAfterItsFirstCheckpointResumesToTheSameCsvByte
 }
 
 TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
-  const std::string tiny =
-      "pointmass-transfer --seeds 0 --quiet --set pretrain_steps=300 --set checkpoint_period=100"
-      " --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200 --set transfer.eval_period=100"
-      " --set transfer.eval_episodes=1 --set transfer.learner.trainer.warmup_steps=50"
-      " --set transfer.nlopt_search.budget_episodes=4 --set transfer.nlopt_search.episodes_per_candidate=1"
-      " --set transfer.nlopt_search.fresh_episodes=1 --set 'methods=[\"embedding\", \"task-id\", \"nlopt-search\"]'";
+  const std::string tiny = kTransferTiny;
   const fs::path straight = tempDir("pt_straight"), resumed = tempDir("pt_resumed");
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + straight.string()).code, 0);
   // Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers.
@@ -321,9 +334,55 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
   EXPECT_FALSE(fs::exists(resumed / "transfer.csv"));
   const Result r = runSkillspace("run --resume " + resumed.string() + " --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"transfer.csv", "pretrain.csv", "z_trace.csv", "nlopt_search.csv", "summary.md",
-                        "checkpoints/embedding-seed0.ckpt", "checkpoints/task-id-seed0.ckpt"})
-    EXPECT_EQ(readFile(straight / f), readFile(resumed / f)) << f;
+  for (const char* f : kTransferFiles) EXPECT_EQ(readFile(straight / f), readFile(resumed / f)) << f;
+  fs::remove_all(straight);
+  fs::remove_all(resumed);
+}
+
+// Runs `run` with --jobs 1 and --jobs 2 and hands both directories to `compare`; the manifests record the
+// jobs and list the same outputs.
+static void expectSameOutputWithTwoJobs(const std::string& run, const std::string& name,
+                                        const std::function<void(const fs::path&, const fs::path&)>& compare) {
+  const fs::path one = tempDir(name + "_jobs1"), two = tempDir(name + "_jobs2");
+  ASSERT_EQ(runSkillspace("run " + run + " --jobs 1 --out " + one.string()).code, 0);
+  const Result r = runSkillspace("run " + run + " --jobs 2 --out " + two.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  compare(one, two);
+  EXPECT_EQ(manifestJobs(one), 1);
+  EXPECT_EQ(manifestJobs(two), 2);
+  const auto outputs = [](const fs::path& d) { return nlohmann::json::parse(readFile(d / "manifest.json")).at("outputs"); };
+  EXPECT_EQ(outputs(one), outputs(two));
+  fs::remove_all(one);
+  fs::remove_all(two);
+}
+
+TEST(Jobs, MultigoalWithTwoJobsWritesTheSameBytesAsWithOne) {
+  expectSameOutputWithTwoJobs(kMultigoal, "multigoal", expectSameRun);
+}
+
+TEST(Jobs, PointMassTransferWithTwoJobsWritesTheSameBytesAsWithOne) {
+  expectSameOutputWithTwoJobs(kTransferTiny, "transfer", [](const fs::path& one, const fs::path& two) {
+    for (const char* f : kTransferFiles) EXPECT_EQ(readFile(one / f), readFile(two / f)) << f;
+  });
+}
+
+TEST(Jobs, ARunWithTwoJobsStoppedAndResumedWritesTheSameBytesAsAStraightOne) {
+  const fs::path straight = tempDir("jobs_straight"), resumed = tempDir("jobs_resumed");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + straight.string()).code, 0);
+  // Four units of three checkpoints each: stop after 3 (two units running at once), resume with another
+  // --jobs and stop again, then finish with --jobs 2.
+  Result r = runSkillspace("run " + kMultigoal + " --jobs 2 --out " + resumed.string(), stopAfter(3));
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_FALSE(fs::exists(resumed / "returns.csv"));
+  EXPECT_EQ(manifestJobs(resumed), 2);
+  r = runSkillspace("run --resume " + resumed.string() + " --quiet --jobs 1", stopAfter(4));
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_EQ(manifestJobs(resumed), 1);
+  r = runSkillspace("run --resume " + resumed.string() + " --quiet --jobs 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expectSameRun(straight, resumed);
+  EXPECT_EQ(manifestJobs(resumed), 2);
+  EXPECT_FALSE(fs::exists(resumed / "units"));
   fs::remove_all(straight);
   fs::remove_all(resumed);
 }
