@@ -13,6 +13,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <thread>
 #include <csignal>
 #include <cstdlib>
 #include <sys/wait.h>
@@ -370,7 +371,7 @@ TEST(Jobs, ARunWithTwoJobsStoppedAndResumedWritesTheSameBytesAsAStraightOne) {
   const fs::path straight = tempDir("jobs_straight"), resumed = tempDir("jobs_resumed");
   ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + straight.string()).code, 0);
   // Four units of three checkpoints each: stop after 3 (two units running at once), resume with another
-  // --jobs and stop again, then finish with --jobs 2.
+  // --jobs and stop again, then finish with --jobs 0 (one per hardware thread).
   Result r = runSkillspace("run " + kMultigoal + " --jobs 2 --out " + resumed.string(), stopAfter(3));
   ASSERT_EQ(r.code, 3) << r.output;
   EXPECT_FALSE(fs::exists(resumed / "returns.csv"));
@@ -378,10 +379,10 @@ TEST(Jobs, ARunWithTwoJobsStoppedAndResumedWritesTheSameBytesAsAStraightOne) {
   r = runSkillspace("run --resume " + resumed.string() + " --quiet --jobs 1", stopAfter(4));
   ASSERT_EQ(r.code, 3) << r.output;
   EXPECT_EQ(manifestJobs(resumed), 1);
-  r = runSkillspace("run --resume " + resumed.string() + " --quiet --jobs 2");
+  r = runSkillspace("run --resume " + resumed.string() + " --quiet --jobs 0");
   ASSERT_EQ(r.code, 0) << r.output;
   expectSameRun(straight, resumed);
-  EXPECT_EQ(manifestJobs(resumed), 2);
+  EXPECT_EQ(manifestJobs(resumed), static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   EXPECT_FALSE(fs::exists(resumed / "units"));
   fs::remove_all(straight);
   fs::remove_all(resumed);
