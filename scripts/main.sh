@@ -4,4 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
-exec build/skillspace run didactic --out "${SKILLSPACE_OUT:-out/didactic}" --force "$@"
+# --jobs: units at once (0 = one per core; the outputs do not depend on it). SKILLSPACE_JOBS=1 runs them in turn.
+exec build/skillspace run didactic --out "${SKILLSPACE_OUT:-out/didactic}" --force --jobs "${SKILLSPACE_JOBS:-0}" "$@"
