@@ -2,7 +2,8 @@
 // The skill policy π_θ(a|s,z) is frozen; a new task is solved by a high-level Gaussian policy f_ϑ(z|x) on
 // the new task's observation x, learned by the SAME learner machinery (a `flat` SkillLearner + Trainer) on
 // a wrapped environment whose action is z:
-//   TransferEnvironment: action z (clipped to a box), held K_h = transfer.hold_steps low-level steps; at each
+//   TransferEnvironment: action u ∈ [-1, 1]^d mapped to z in a box (z = centre + half-width ⊙ u), held
+//   K_h = transfer.hold_steps low-level steps; at each
 //   the frozen π_θ samples a ~ π(·|s_low, z), s_low = the observation π_θ was pre-trained on (an explicit,
 //   checked index map from x); high-level reward r^h = Σ_{K_h steps} r; the high-level learner discounts
 //   with γ^{K_h} (retrace.gamma of transfer.learner is γ of ONE low-level step; the run sets γ^{K_h}), and
