@@ -31,25 +31,13 @@ const std::string kRowsPrefix = "study/rows/";
 
 }  // namespace
 
-std::string csvLine(const std::vector<reports::CsvValue>& values) {
-  std::string line;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i) line += ',';
-    const reports::CsvValue& v = values[i];
-    if (auto* s = std::get_if<std::string>(&v)) line += reports::quoteCsvField(*s);
-    else if (auto* n = std::get_if<long long>(&v)) line += std::to_string(*n);
-    else line += reports::formatNumber(std::get<double>(v));
-  }
-  return line + '\n';
-}
-
 void UnitRows::row(const std::string& file, const std::vector<reports::CsvValue>& values) {
   for (const auto& [name, header] : *schema_)
     if (name == file) {
       if (values.size() != header.size())
         throw std::logic_error("UnitRows: row of " + std::to_string(values.size()) + " values for " +
                                std::to_string(header.size()) + " columns in " + file);
-      text_[file] += csvLine(values);
+      text_[file] += reports::csvLine(values);
       return;
     }
   throw std::logic_error("UnitRows: " + file + " is not a file of the study");
@@ -74,7 +62,7 @@ void UnitRows::load(const agent::Checkpoint& ck) {
 void writeUnitCsvs(const fs::path& dir, const CsvSchema& schema, const std::vector<UnitRows>& units,
                    std::vector<std::string>& outputs) {
   for (const auto& [file, header] : schema) {
-    std::string text = csvLine(std::vector<reports::CsvValue>(header.begin(), header.end()));
+    std::string text = reports::csvLine(std::vector<reports::CsvValue>(header.begin(), header.end()));
     for (const auto& u : units) text += u.text(file);
     reports::writeFileAtomic(dir / file, text);
     outputs.push_back(file);

@@ -43,9 +43,6 @@ constexpr int kStoppedExitCode = 3;
 // The CSV files of a study, in the order they are written, each with its header.
 using CsvSchema = std::vector<std::pair<std::string, std::vector<std::string>>>;
 
-// One CSV line as reports::CsvWriter writes it (shortest round-trip numbers, RFC 4180 quoting).
-std::string csvLine(const std::vector<reports::CsvValue>& values);
-
 // One unit's rows, per CSV file of the schema.
 class UnitRows {
  public:

@@ -30,19 +30,23 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<std::string>
   out_.stream() << '\n';
 }
 
+std::string csvLine(const std::vector<CsvValue>& values) {
+  std::string line;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i) line += ',';
+    const CsvValue& v = values[i];
+    if (auto* s = std::get_if<std::string>(&v)) line += quoteCsvField(*s);
+    else if (auto* n = std::get_if<long long>(&v)) line += std::to_string(*n);
+    else line += formatNumber(std::get<double>(v));
+  }
+  return line + '\n';
+}
+
 void CsvWriter::row(const std::vector<CsvValue>& values) {
   if (values.size() != header_.size())
     throw std::logic_error("CsvWriter: row of " + std::to_string(values.size()) + " values for " +
                            std::to_string(header_.size()) + " columns in " + out_.path().string());
-  auto& o = out_.stream();
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i) o << ',';
-    const CsvValue& v = values[i];
-    if (auto* s = std::get_if<std::string>(&v)) o << quoteCsvField(*s);
-    else if (auto* n = std::get_if<long long>(&v)) o << *n;
-    else o << formatNumber(std::get<double>(v));
-  }
-  o << '\n';
+  out_.stream() << csvLine(values);
   ++rows_;
 }
 

@@ -35,6 +35,8 @@ class CsvWriter {
 std::string formatNumber(double x);
 // Quotes a field when it holds a comma, quote or newline (RFC 4180).
 std::string quoteCsvField(std::string_view s);
+// One CSV line as CsvWriter writes it: fields quoted, numbers in shortest round-trip form, '\n' at the end.
+std::string csvLine(const std::vector<CsvValue>& values);
 
 struct CsvTable {
   std::vector<std::string> header;
