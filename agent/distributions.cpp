@@ -54,11 +54,25 @@ void Clamp<Scalar>::forward(const typename T::In& x, Scalar lo, Scalar hi, typen
 
 template <typename Scalar>
 void Clamp<Scalar>::backward(const typename T::In& x, Scalar lo, Scalar hi, const typename T::In& grad_y,
-                             typename T::Out grad_x) {
+                             typename T::Out grad_x, BoundGradient mode) {
   checkSameShape(grad_y, x);
   checkSameShape(grad_x, x);
-  // ∂L/∂x += ∂L/∂y ⊙ 1[lo < x < hi]
-  grad_x.array() += ((x.array() > lo) && (x.array() < hi)).select(grad_y.array(), Scalar(0));
+  if (mode == BoundGradient::kZero) {
+    // ∂L/∂x += ∂L/∂y ⊙ 1[lo < x < hi]
+    grad_x.array() += ((x.array() > lo) && (x.array() < hi)).select(grad_y.array(), Scalar(0));
+    return;
+  }
+  // ∂L/∂x += ∂L/∂y ⊙ (1[lo < x < hi] + 1[x ≥ hi ∧ ∂L/∂y > 0] + 1[x ≤ lo ∧ ∂L/∂y < 0]): outside, only a
+  // gradient whose descent step points back inside passes
+  const auto g = grad_y.array();
+  const auto inside = (x.array() > lo) && (x.array() < hi);
+  const auto inward = ((x.array() >= hi) && (g > Scalar(0))) || ((x.array() <= lo) && (g < Scalar(0)));
+  grad_x.array() += (inside || inward).select(g, Scalar(0));
+}
+
+template <typename Scalar>
+int Clamp<Scalar>::countAtBound(const typename T::In& x, Scalar lo, Scalar hi) {
+  return static_cast<int>(((x.array() <= lo) || (x.array() >= hi)).count());
 }
 
 // --------------------------------------------------------------------------------------- DiagGaussian

@@ -35,17 +35,28 @@ struct DistributionTypes {
   using RowOut = Eigen::Ref<RowVector, 0, Eigen::InnerStride<>>;
 };
 
-// Element-wise clamp to [lo, hi] with the gradient of the clamp: 1 strictly inside, 0 outside (and 0 on the
-// boundary). Used for the Gaussian log-std (DESIGN.md: [−5, 2] for embedding and inference, the policy's upper
-// bound is log(action bound)) and, optionally, the Bernoulli logits (saturation, DESIGN.md pitfalls).
+// Element-wise clamp to [lo, hi]. Used for the Gaussian log-std (DESIGN.md: [−5, 2] for embedding and inference,
+// the policy's upper bound is log(action bound)) and the Bernoulli logits (saturation, DESIGN.md pitfalls).
+// Its backward pass comes in two forms (LearnerConfig::bound_gradient):
+//   - kZero, the clamp's own derivative: 1 strictly inside, 0 outside (and on the boundary). A parameter that
+//     crosses a bound is then trapped: every term, the entropy that would pull it back included, has zero
+//     gradient there, and Adam's momentum carries it further out;
+//   - kInward (the default): inside, the same; outside, the upstream gradient passes when a descent step
+//     (x ← x − lr ∂L/∂x) moves x back towards the bound, and is 0 when it would push x further out. The
+//     forward value is the clamp's either way.
+enum class BoundGradient { kZero, kInward };
+
 template <typename Scalar>
 struct Clamp {
   using T = DistributionTypes<Scalar>;
   // y = min(max(x, lo), hi)
   static void forward(const typename T::In& x, Scalar lo, Scalar hi, typename T::Out y);
-  // ∂L/∂x += ∂L/∂y ⊙ 1[lo < x < hi]
+  // kZero:   ∂L/∂x += ∂L/∂y ⊙ 1[lo < x < hi]
+  // kInward: ∂L/∂x += ∂L/∂y ⊙ (1[lo < x < hi] + 1[x ≥ hi ∧ ∂L/∂y > 0] + 1[x ≤ lo ∧ ∂L/∂y < 0])
   static void backward(const typename T::In& x, Scalar lo, Scalar hi, const typename T::In& grad_y,
-                       typename T::Out grad_x);
+                       typename T::Out grad_x, BoundGradient mode = BoundGradient::kZero);
+  // How many entries of x lie at or beyond a bound (x ≤ lo or x ≥ hi).
+  static int countAtBound(const typename T::In& x, Scalar lo, Scalar hi);
 };
 
 // Diagonal Gaussian N(μ, diag(σ²)) parameterized by μ and log σ (already clamped: see Clamp).

@@ -31,6 +31,7 @@ struct EmbeddingConfig {
   double learning_rate = 1e-4;      // Table 1
   double log_std_min = -5.0;        // DESIGN.md: Gaussian log-std clamped to [-5, 2]
   double log_std_max = 2.0;
+  double init_log_std = 0.0;        // Gaussian: log σ of every task at initialization (0: σ = 1, the prior's)
   double temperature = 0.5;         // τ of the binary Concrete relaxation
   double logit_bound = 10.0;        // Bernoulli logits clamped to ±bound (saturation, DESIGN.md pitfalls)
   bool straight_through = true;     // networks see hard z (true) or the relaxed z̃ (false: a smooth
@@ -42,6 +43,7 @@ struct EmbeddingConfig {
     v.field("learning_rate", learning_rate, 0.0, 1.0);
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);
+    v.field("init_log_std", init_log_std, -20.0, 20.0);
     v.field("temperature", temperature, 1e-3, 100.0);
     v.field("logit_bound", logit_bound, 1e-3, 1e3);
     v.field("straight_through", straight_through);
@@ -49,6 +51,9 @@ struct EmbeddingConfig {
   void validate() const {
     if (!(log_std_min < log_std_max))
       throw std::invalid_argument("config: embedding.log_std_min must be below embedding.log_std_max");
+    if (!(init_log_std > log_std_min && init_log_std < log_std_max))
+      throw std::invalid_argument("config: embedding.init_log_std must lie strictly between embedding.log_std_min and "
+                                  "embedding.log_std_max, got " + std::to_string(init_log_std));
   }
 };
 
@@ -142,6 +147,24 @@ struct LearnerConfig {
   double alpha2 = 1e-5;  // weight of log q_ψ(z|a,s^H) in r̂ (eq. 3)
   double alpha3 = 1e-4;  // weight of H[π_θ(·|s,z)] in r̂ and the actor objective
   int batch_size = 32;   // B sequences per update (each retrace.sequence_length steps)
+  // The fixes of issue 10 (experiments/RESULTS.md, "Making the embedding learn"); each keeps the old
+  // behaviour reachable:
+  // - prior_kl: β of −β mean_t KL(p_φ(z|t) ‖ prior) in the actor objective, prior N(0, I) (Gaussian) or
+  //   Bernoulli(½) per bit. For a Gaussian it adds the pull μ → 0 that H[p(z|t)] lacks and anchors σ at 1;
+  //   for a Bernoulli it equals −β (d ln 2 − H), a larger α1. 0: the paper's objective.
+  double prior_kl = 0.0;
+  // - inference_reward: log-q, r̂ = r + α2 log q_ψ(z|a,s^H) + α3 H[π] (eq. 3); mutual-information,
+  //   r̂ = r + α2 (log q_ψ(z|a,s^H) − log p_φ(z|t)) + α3 H[π], the per-step form of the bound of eq. 2 (the
+  //   −log p(z|t) pays H[p(z|t)] at every step, like the cross-entropy it is paired with).
+  std::string inference_reward = "log-q";
+  // - α2 schedule: α2 goes linearly from alpha2_start to alpha2 over the first alpha2_anneal_updates learner
+  //   updates (0: constant α2).
+  double alpha2_start = 0.0;
+  int alpha2_anneal_updates = 0;
+  // - bound_gradient: how every clamp (policy, embedding and inference log σ, Bernoulli logits) passes
+  //   gradients outside its bounds. inward: a gradient whose descent step points back inside passes (a
+  //   parameter beyond a bound can come back); zero: the clamp's own derivative, 0 outside (it is trapped).
+  std::string bound_gradient = "inward";
 
   EmbeddingConfig embedding;
   PolicyConfig policy;
@@ -154,6 +177,13 @@ struct LearnerConfig {
 
   bool hasLatent() const { return variant == "embedding" || variant == "no-kl"; }
   double effectiveAlpha2() const { return variant == "embedding" ? alpha2 : 0.0; }
+  // α2 after `updates` learner updates (the schedule above; 0 for every variant but embedding).
+  double alpha2At(long long updates) const {
+    if (variant != "embedding") return 0.0;
+    if (alpha2_anneal_updates <= 0 || updates >= alpha2_anneal_updates) return alpha2;
+    const double f = static_cast<double>(updates) / alpha2_anneal_updates;
+    return alpha2_start + (alpha2 - alpha2_start) * f;
+  }
 
   template <class V>
   void visit(V& v) {
@@ -162,6 +192,11 @@ struct LearnerConfig {
     v.field("alpha2", alpha2, 0.0, 1e6);
     v.field("alpha3", alpha3, 0.0, 1e6);
     v.field("batch_size", batch_size, 1, 4096);
+    v.field("prior_kl", prior_kl, 0.0, 1e6);
+    v.field("inference_reward", inference_reward, {"log-q", "mutual-information"});
+    v.field("alpha2_start", alpha2_start, 0.0, 1e6);
+    v.field("alpha2_anneal_updates", alpha2_anneal_updates, 0, 1000000000);
+    v.field("bound_gradient", bound_gradient, {"inward", "zero"});
     v.section("embedding", embedding);
     v.section("policy", policy);
     v.section("critic", critic);
@@ -176,6 +211,11 @@ struct LearnerConfig {
       throw std::invalid_argument("config: variant must be one of embedding, no-kl, task-id, flat, got " + variant);
     if (embedding.family != "gaussian" && embedding.family != "bernoulli")
       throw std::invalid_argument("config: embedding.family must be gaussian or bernoulli, got " + embedding.family);
+    if (inference_reward != "log-q" && inference_reward != "mutual-information")
+      throw std::invalid_argument("config: inference_reward must be log-q or mutual-information, got " +
+                                  inference_reward);
+    if (bound_gradient != "inward" && bound_gradient != "zero")
+      throw std::invalid_argument("config: bound_gradient must be inward or zero, got " + bound_gradient);
     if (batch_size < 1 || batch_size > 4096)
       throw std::invalid_argument("config: batch_size must be in [1, 4096], got " + std::to_string(batch_size));
     embedding.validate();

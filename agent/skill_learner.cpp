@@ -42,6 +42,8 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
     throw std::invalid_argument("config: variant = flat needs an environment with one task, got " +
                                 std::to_string(T_));
   bernoulli_ = config_.embedding.family == "bernoulli";
+  mutual_information_ = config_.inference_reward == "mutual-information";
+  bound_mode_ = config_.bound_gradient == "zero" ? BoundGradient::kZero : BoundGradient::kInward;
   if (config_.hasLatent()) {
     dz_ = config_.embedding.z_size;
     cond_ = dz_;
@@ -83,8 +85,12 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
     const int H = config_.inference.history;
     embedding_ = Mlp<Scalar>(T_, {}, bernoulli_ ? dz_ : 2 * dz_, T_);
     embedding_.init(rng_);
-    // Gaussian: log-std rows start at 0 (σ = 1), the means at a random linear map of one-hot(t).
-    if (!bernoulli_) embedding_.weights(0).bottomRows(dz_).setZero();
+    // Gaussian: log-std rows start at embedding.init_log_std (default 0: σ = 1), the means at a random linear
+    // map of one-hot(t).
+    if (!bernoulli_) {
+      embedding_.weights(0).bottomRows(dz_).setZero();
+      embedding_.bias(0).tail(dz_).setConstant(Scalar(config_.embedding.init_log_std));
+    }
     inference_ = Mlp<Scalar>(S_ * (H + 1) + A_, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
     inference_.init(rng_);
     embedding_adam_ = Adam<Scalar>(embedding_.paramCount(), AdamConfig{config_.embedding.learning_rate});
@@ -200,7 +206,8 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   SKILLSPACE_CHECK(batch.s.rows() == S_ && batch.u.rows() == A_ && batch.z.rows() == dz_);
   SKILLSPACE_CHECK(noise.eps_next.cols() == M * BN);
   const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
-  const double alpha2 = config_.effectiveAlpha2(), alpha3 = config_.alpha3;
+  const double alpha2 = config_.alpha2At(updates_), alpha3 = config_.alpha3;
+  stats.alpha2 = alpha2;
 
   s_ = batch.s.cast<Scalar>();
   s_next_ = batch.s_next.cast<Scalar>();
@@ -229,35 +236,49 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
       Clamp<Scalar>::forward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
                              Scalar(config_.inference.log_std_max), inf_log_std_);
       DiagGaussian<Scalar>::logDensity(cond_b_, inf_mu_, inf_log_std_, row_a_);
+      stats.inference_log_std_at_bound =
+          double(Clamp<Scalar>::countAtBound(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
+                                             Scalar(config_.inference.log_std_max))) /
+          double(dz_ * BN);
     }
     stats.inference_log_likelihood = maskedMean(row_a_, batch.valid, n_valid);
   }
 
-  // π_θ(·|s_j, z) with the current θ: log π(u_j|s_j,z) for c_j, H[π(·|s_j,z)] for r̂_j
-  buildPolicyInput(s_, cond_b_, pol_in_);
-  pol_raw_ = policy_.forward(pol_in_);
-  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
-  DiagGaussian<Scalar>::logDensity(u_, pol_mean_, pol_log_std_, row_b_);
-  for (int i = 0; i < BN; ++i) log_pi_f_[i] = static_cast<float>(row_b_[i]);
-  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
-
-  // r̂_j = r_j + α2 log q_ψ(z|a_j, s_j^H) + α3 H[π_θ(·|s_j,z)]   (eq. 3; no gradient flows through r̂)
-  for (int i = 0; i < BN; ++i)
-    r_hat_f_[i] = batch.valid[i] > 0
-                      ? static_cast<float>(batch.r[i] + alpha2 * static_cast<double>(row_a_[i]) +
-                                           alpha3 * static_cast<double>(row_b_[i]))
-                      : 0.0f;
-  stats.mean_r_hat = maskedMean(r_hat_f_, batch.valid, n_valid);
-
-  // log p_φ(z|t) of the replayed z (only for the z_ratio option)
-  if (config_.retrace.z_ratio && dz_ > 0) {
+  // log p_φ(z|t) of the replayed z with the current φ: the −log p(z|t) of the mutual-information reward, the
+  // p(z|t)/b(z|t) of the retrace.z_ratio option, and the I(z; a, s^H | t) estimate of the diagnostics
+  if (dz_ > 0) {
     embeddingForward(emb_out_);
     z_mu_.resize(emb_out_.rows(), BN);
     for (int i = 0; i < BN; ++i) z_mu_.col(i) = emb_out_.col(batch.task[i]);
     if (bernoulli_) Bernoulli<Scalar>::logPmf(cond_b_, z_mu_, row_b_);
     else DiagGaussian<Scalar>::logDensity(cond_b_, z_mu_.topRows(dz_), z_mu_.bottomRows(dz_), row_b_);
     for (int i = 0; i < BN; ++i) log_pz_f_[i] = static_cast<float>(row_b_[i]);
+    stats.embedding_log_prob = maskedMean(log_pz_f_, batch.valid, n_valid);
   }
+
+  // π_θ(·|s_j, z) with the current θ: log π(u_j|s_j,z) for c_j, H[π(·|s_j,z)] for r̂_j
+  buildPolicyInput(s_, cond_b_, pol_in_);
+  pol_raw_ = policy_.forward(pol_in_);
+  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
+  stats.policy_log_std_at_bound =
+      double(Clamp<Scalar>::countAtBound(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_)) /
+      double(A_ * BN);
+  DiagGaussian<Scalar>::logDensity(u_, pol_mean_, pol_log_std_, row_b_);
+  for (int i = 0; i < BN; ++i) log_pi_f_[i] = static_cast<float>(row_b_[i]);
+  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
+
+  // r̂_j = r_j + α2 log q_ψ(z|a_j, s_j^H) + α3 H[π_θ(·|s_j,z)]   (eq. 3; no gradient flows through r̂)
+  // inference_reward = mutual-information: r̂_j = r_j + α2 (log q_ψ(z|a_j, s_j^H) − log p_φ(z|t)) + α3 H[π]
+  //   (the per-step form of eq. 2's −CE + H[p(z|t)])
+  const double log_p_weight = mutual_information_ ? alpha2 : 0.0;
+  for (int i = 0; i < BN; ++i)
+    r_hat_f_[i] = batch.valid[i] > 0
+                      ? static_cast<float>(batch.r[i] + alpha2 * static_cast<double>(row_a_[i]) -
+                                           log_p_weight * static_cast<double>(log_pz_f_[i]) +
+                                           alpha3 * static_cast<double>(row_b_[i]))
+                      : 0.0f;
+  stats.mean_r_hat = maskedMean(r_hat_f_, batch.valid, n_valid);
+
   // c_k = min(1, π(a_k|z,s_k,t) / b(a_k|z,s_k,t))  [× p(z|t)/b(z|t) with retrace.z_ratio]   (eq. 7)
   calcTraces(log_pi_f_, batch.log_b_u, log_pz_f_, batch.log_b_z, config_.retrace.z_ratio, c_f_);
   stats.mean_c = maskedMean(c_f_, batch.valid, n_valid);
@@ -366,6 +387,15 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
     entropy_term = static_cast<double>(row_a_.sum()) / T_;
     cond = &z_new_;
   }
+  // KL(p_φ(z|t) ‖ prior) per task, prior N(0, I) or Bernoulli(½): the anchor of LearnerConfig::prior_kl
+  double prior_term = 0;
+  if (dz_ > 0 && config_.prior_kl > 0) {
+    prior_zero_.setZero(dz_, T_);
+    row_b_.resize(T_);
+    if (bernoulli_) Bernoulli<Scalar>::kl(emb_logits_, prior_zero_, row_b_);
+    else DiagGaussian<Scalar>::kl(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, row_b_);
+    prior_term = static_cast<double>(row_b_.sum()) / T_;
+  }
 
   // a = g_θ(s, z, ε_a) = μ_θ(s,z) + σ_θ(s,z) ε_a   (eq. 14)
   buildPolicyInput(s_, *cond, pol_in_);
@@ -387,7 +417,8 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   double objective = 0;
   for (int i = 0; i < BN; ++i)
     objective += static_cast<double>(row_c_[i]) * (static_cast<double>(q(0, i)) + config_.alpha3 * static_cast<double>(row_b_[i]));
-  objective += config_.alpha1 * entropy_term;
+  // − β mean_t KL(p_φ(z|t) ‖ prior)   (LearnerConfig::prior_kl)
+  objective += config_.alpha1 * entropy_term - config_.prior_kl * prior_term;
   stats.actor_objective = objective;
 
   // Gradients of the loss −J. Through the critic (input only: ω is not trained by the actor loss):
@@ -409,7 +440,7 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   pol_raw_grad_.topRows(A_) = (dmean_.array() * (Scalar(1) - pol_raw_.topRows(A_).array().tanh().square())).matrix();
   pol_raw_grad_.topRows(A_).array().colwise() *= half_.array();
   Clamp<Scalar>::backward(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_, dlog_std_,
-                          pol_raw_grad_.bottomRows(A_));
+                          pol_raw_grad_.bottomRows(A_), bound_mode_);
   const auto dpol = policy_.backward(pol_raw_grad_, dz_ > 0 ? Backprop::kParamsAndInput : Backprop::kParams);
   if (dz_ == 0) return;
 
@@ -417,6 +448,8 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   dz_new_ += dpol.bottomRows(dz_);
   emb_grad_.setZero(emb_out_.rows(), T_);
   row_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
+  const bool prior = config_.prior_kl > 0;
+  if (prior) row_b_.setConstant(T_, Scalar(config_.prior_kl) / Scalar(T_));  // ∂(β mean_t KL_t)/∂KL_t
   if (bernoulli_) {
     // straight-through: ∂L/∂ℓ = ∂L/∂z ⊙ z̃ (1 − z̃) / τ   (eq. 15)
     dz_logits_.setZero(dz_, BN);
@@ -424,8 +457,9 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
     dtask_a_.setZero(dz_, T_);
     for (int i = 0; i < BN; ++i) dtask_a_.col(batch.task[i]) += dz_logits_.col(i);
     Bernoulli<Scalar>::entropyBackward(emb_logits_, row_a_, dtask_a_);
+    if (prior) Bernoulli<Scalar>::klBackward(emb_logits_, prior_zero_, row_b_, dtask_a_, empty_);
     const Scalar b = Scalar(config_.embedding.logit_bound);
-    Clamp<Scalar>::backward(emb_out_, -b, b, dtask_a_, emb_grad_);
+    Clamp<Scalar>::backward(emb_out_, -b, b, dtask_a_, emb_grad_, bound_mode_);
   } else {
     dz_mu_.setZero(dz_, BN);
     dz_log_std_.setZero(dz_, BN);
@@ -437,9 +471,11 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
       dtask_b_.col(batch.task[i]) += dz_log_std_.col(i);
     }
     DiagGaussian<Scalar>::entropyBackward(row_a_, dtask_b_);
+    // ∂KL/∂μ = μ, ∂KL/∂log σ = σ² − 1 (against N(0, I))
+    if (prior) DiagGaussian<Scalar>::klBackward(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, row_b_, dtask_a_, dtask_b_, empty_, empty_);
     emb_grad_.topRows(dz_) = dtask_a_;
     Clamp<Scalar>::backward(emb_out_.bottomRows(dz_), Scalar(config_.embedding.log_std_min),
-                            Scalar(config_.embedding.log_std_max), dtask_b_, emb_grad_.bottomRows(dz_));
+                            Scalar(config_.embedding.log_std_max), dtask_b_, emb_grad_.bottomRows(dz_), bound_mode_);
   }
   embedding_.backward(emb_grad_, Backprop::kParams);
 }
@@ -464,7 +500,7 @@ void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, U
                                              inf_grad_ls_);
     inf_grad_.topRows(dz_) = inf_grad_mu_;
     Clamp<Scalar>::backward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
-                            Scalar(config_.inference.log_std_max), inf_grad_ls_, inf_grad_.bottomRows(dz_));
+                            Scalar(config_.inference.log_std_max), inf_grad_ls_, inf_grad_.bottomRows(dz_), bound_mode_);
   }
   inference_.backward(inf_grad_, Backprop::kParams);
 }
@@ -515,6 +551,29 @@ typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::embeddingEntropy()
   if (bernoulli_) Bernoulli<Scalar>::entropy(p, h);
   else DiagGaussian<Scalar>::entropy(p.bottomRows(dz_), h);
   return h.transpose();
+}
+
+template <typename Scalar>
+EmbeddingDiagnostics SkillLearnerT<Scalar>::embeddingDiagnostics() const {
+  EmbeddingDiagnostics d;
+  if (dz_ == 0) return d;
+  d.entropy = embeddingEntropy().template cast<double>();
+  Matrix raw;
+  embeddingForward(raw);  // clamped parameters
+  const Matrix unclamped = embedding_.forward(identity_T_);
+  d.max_abs_mean.resize(T_);
+  d.at_bound.resize(T_);
+  for (int t = 0; t < T_; ++t) {
+    d.max_abs_mean[t] = static_cast<double>(raw.col(t).head(dz_).cwiseAbs().maxCoeff());
+    if (bernoulli_) {
+      const Scalar b = Scalar(config_.embedding.logit_bound);
+      d.at_bound[t] = Clamp<Scalar>::countAtBound(unclamped.col(t), -b, b);
+    } else {
+      d.at_bound[t] = Clamp<Scalar>::countAtBound(unclamped.col(t).tail(dz_), Scalar(config_.embedding.log_std_min),
+                                                  Scalar(config_.embedding.log_std_max));
+    }
+  }
+  return d;
 }
 
 template <typename Scalar>

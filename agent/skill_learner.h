@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "agent/adam.h"
+#include "agent/distributions.h"
 #include "agent/learner_config.h"
 #include "agent/mlp.h"
 #include "agent/replay_buffer.h"
@@ -38,6 +39,18 @@ struct UpdateStats {
   double mean_abs_q = 0;        // mean |Q_ω(s_j, u_j)|
   double mean_c = 0;            // mean trace c_k
   double mean_r_hat = 0;
+  double embedding_log_prob = 0;  // mean log p_φ(z|t) of the replayed z, current φ (0 without a latent);
+                                  // inference_log_likelihood − embedding_log_prob estimates I(z; a, s^H | t)
+  double alpha2 = 0;              // the α2 this update used (LearnerConfig::alpha2At)
+  double policy_log_std_at_bound = 0;     // fraction of the batch's policy log σ entries at a bound
+  double inference_log_std_at_bound = 0;  // the same for q_ψ's log σ (Gaussian; 0 otherwise)
+};
+
+// The embedding's state per task (training.csv / embedding.csv diagnostics).
+struct EmbeddingDiagnostics {
+  Eigen::VectorXd entropy;      // H[p(z|t)]
+  Eigen::VectorXd max_abs_mean; // Gaussian: max_k |μ_k|; Bernoulli: max_k |ℓ_k| (the logits)
+  Eigen::VectorXi at_bound;     // raw parameters at or beyond their clamp: Gaussian log σ, Bernoulli logits
 };
 
 // The random numbers of one update, drawn before any computation (the gradient checks reuse them).
@@ -111,6 +124,7 @@ class SkillLearnerT {
   Matrix embeddingParams() const;
   // H[p(z|t)] per task (T), and KL(p(z|t_i) ‖ p(z|t_j)) (T × T). Empty without a latent.
   Vector embeddingEntropy() const;
+  EmbeddingDiagnostics embeddingDiagnostics() const;  // empty vectors without a latent
   Matrix embeddingKl() const;
   // The policy's conditioning for task t: z ~ p_φ(z|t) (embedding, no-kl), one-hot(t) (task-id), empty
   // (flat); log_b receives log p(z|t) (0 without a latent).
@@ -157,6 +171,8 @@ class SkillLearnerT {
   LearnerConfig config_;
   int S_, A_, T_, dz_, cond_;
   bool bernoulli_;
+  bool mutual_information_;  // config.inference_reward == mutual-information
+  BoundGradient bound_mode_;
   Scalar log_std_max_policy_;
   Vector center_, half_;
 
@@ -180,6 +196,7 @@ class SkillLearnerT {
   Matrix z_new_, z_soft_, z_mu_, z_log_std_, z_logits_, dz_new_, dz_mu_, dz_log_std_, dz_logits_;
   Matrix a_new_, da_, dmean_, dlog_std_;
   Matrix inf_raw_, inf_mu_, inf_log_std_, inf_grad_, inf_grad_mu_, inf_grad_ls_, empty_;
+  Matrix prior_zero_;  // d_z × T zeros: the prior's μ and log σ (N(0, I)) or logits (Bernoulli(½))
   Matrix dtask_a_, dtask_b_;
   UpdateNoise<Scalar> noise_;
   UpdateStats last_stats_;

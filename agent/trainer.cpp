@@ -57,6 +57,10 @@ void Trainer::learnOnce() {
     stats_sum_.mean_c += s.mean_c;
     stats_sum_.actor_objective += s.actor_objective;
     stats_sum_.inference_log_likelihood += s.inference_log_likelihood;
+    stats_sum_.embedding_log_prob += s.embedding_log_prob;
+    stats_sum_.alpha2 += s.alpha2;
+    stats_sum_.policy_log_std_at_bound += s.policy_log_std_at_bound;
+    stats_sum_.inference_log_std_at_bound += s.inference_log_std_at_bound;
     ++stats_count_;
   }
 }
@@ -89,7 +93,12 @@ void Trainer::report(const MetricsCallback& on_metrics) {
   m.actor_objective = stats_sum_.actor_objective / n;
   m.inference_log_likelihood = stats_sum_.inference_log_likelihood / n;
   m.clipped_fraction = steps_since_ ? static_cast<double>(clipped_since_) / steps_since_ : 0.0;
+  m.embedding_log_prob = stats_sum_.embedding_log_prob / n;
+  m.alpha2 = stats_count_ ? stats_sum_.alpha2 / n : learner_.config().alpha2At(learner_.updates());
+  m.policy_log_std_at_bound = stats_sum_.policy_log_std_at_bound / n;
+  m.inference_log_std_at_bound = stats_sum_.inference_log_std_at_bound / n;
   m.embedding_entropy = learner_.embeddingEntropy().cast<double>();
+  m.embedding = learner_.embeddingDiagnostics();
   m.kl = learner_.embeddingKl().cast<double>();
   return_sum_.assign(T, 0.0);
   return_count_.assign(T, 0);

@@ -40,6 +40,12 @@ struct TrainMetrics {
   double actor_objective = 0;
   double inference_log_likelihood = 0; // mean log q_ψ(z|a, s^H) of replayed z (0 without a latent)
   double clipped_fraction = 0;         // fraction of env steps (since the last report) with a clipped action
+  double embedding_log_prob = 0;       // mean log p_φ(z|t) of replayed z; inference_log_likelihood minus it
+                                       // estimates I(z; a, s^H | t)
+  double alpha2 = 0;                   // mean α2 of the updates (the schedule; 0 for every variant but embedding)
+  double policy_log_std_at_bound = 0;  // fraction of the policy's log σ outputs at a clamp bound
+  double inference_log_std_at_bound = 0;  // the same for q_ψ (Gaussian)
+  EmbeddingDiagnostics embedding;      // per task: H[p(z|t)], max |μ| (or |logit|), parameters at a bound
   Eigen::VectorXd embedding_entropy;   // H[p(z|t)] per task (empty without a latent)
   Eigen::MatrixXd kl;                  // KL(p(z|t_i) ‖ p(z|t_j)) (T × T; empty without a latent)
 };

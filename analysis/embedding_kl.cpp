@@ -58,4 +58,14 @@ int countSkills(const Eigen::MatrixXd& kl, double threshold) {
   return n;
 }
 
+Eigen::MatrixXd calcEmbeddingStd(const EmbeddingParams& p) {
+  if (p.family == "gaussian") return p.log_std.array().exp().matrix();
+  if (p.family != "bernoulli") throw std::invalid_argument("calcEmbeddingStd: unknown family " + p.family);
+  // p = σ(ℓ), std = √(p (1 − p)) = √(σ(ℓ) σ(−ℓ))
+  const Eigen::ArrayXXd l = p.logits.array();
+  const Eigen::ArrayXXd prob = 1.0 / (1.0 + (-l).exp());
+  const Eigen::ArrayXXd comp = 1.0 / (1.0 + l.exp());
+  return (prob * comp).sqrt().max(1e-12).matrix();  // floored: a saturated bit (|ℓ| ≳ 55) has std 1e-12
+}
+
 }  // namespace skillspace::analysis

@@ -21,6 +21,10 @@ struct EmbeddingParams {
 // K(i, j) = KL(p(z|t_i) ‖ p(z|t_j)), closed form (agent/distributions.h); the diagonal is 0.
 Eigen::MatrixXd calcKlMatrix(const EmbeddingParams& p);
 
+// The standard deviation of p(z|t) per dimension and task (d × T): Gaussian exp(log σ); Bernoulli √(p(1−p)),
+// p = σ(ℓ), floored at 1e-12.
+Eigen::MatrixXd calcEmbeddingStd(const EmbeddingParams& p);
+
 // Groups tasks into skills: i and j share a skill when ½ (K(i,j) + K(j,i)) < threshold, closed
 // transitively. Returns the skill index of each task (skills numbered in order of first task).
 std::vector<int> groupSkills(const Eigen::MatrixXd& kl, double threshold);

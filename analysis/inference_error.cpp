@@ -13,4 +13,16 @@ std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Ei
   return e;
 }
 
+std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z,
+                                       const Eigen::VectorXd& sigma) {
+  if (sigma.size() != z.size())
+    throw std::invalid_argument("calcInferenceError: sigma has " + std::to_string(sigma.size()) +
+                                " dimensions, z has " + std::to_string(z.size()));
+  if (!(sigma.array() > 0).all()) throw std::invalid_argument("calcInferenceError: every sigma must be positive");
+  std::vector<double> e = calcInferenceError(inferred, z);
+  for (Eigen::Index t = 0; t < inferred.cols(); ++t)
+    e[t] = ((inferred.col(t) - z).cwiseAbs().array() / sigma.array()).mean();
+  return e;
+}
+
 }  // namespace skillspace::analysis

@@ -18,4 +18,10 @@ namespace skillspace::analysis {
 // inferred: d × steps matrix of E_q[z | a_t, s_t^H]; z: the generating sample (d).
 std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z);
 
+// The same error in units of the embedding's spread, so that it measures identifiability and not how far the
+// means have drifted:  e_t = (1/d) Σ_k | E_q[z_k | a_t, s_t^H] − z_k | / σ_k,  σ = the standard deviation of
+// p(z|t) for the episode's task (Gaussian σ; Bernoulli √(p(1−p))). σ_k must be positive.
+std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z,
+                                       const Eigen::VectorXd& sigma);
+
 }  // namespace skillspace::analysis

@@ -1,5 +1,6 @@
 #include "experiments/didactic.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <ostream>
@@ -83,12 +84,16 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     const CsvSchema schema = {
         {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
         {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
-        {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"}},
+        {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error", "abs_error_scaled"}},
         {"trajectories.csv", traj_header},
         {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
+        {"evaluation.csv", {"study", "variant", "seed", "env_steps", "task", "distinct_z", "goals_covered"}},
+        {"embedding.csv", {"study", "variant", "seed", "update", "task", "entropy", "max_abs_mean", "params_at_bound"}},
         {"training.csv",
          {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
-          "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean"}}};
+          "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean",
+          "embedding_log_prob", "mutual_information", "alpha2", "max_abs_mean", "params_at_bound",
+          "policy_log_std_at_bound", "inference_log_std_at_bound"}}};
     RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
 
     const auto layout = dynamics::makeTaskLayout(c.env);
@@ -136,17 +141,37 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
       auto evaluate = [&](std::int64_t steps) {
         for (int task = 0; task < T; ++task) {
           std::vector<double> r;
-          for (int e = 0; e < c.eval_episodes; ++e) r.push_back(trainer.runEpisode(eval_env, task, eval_rng).episode_return);
+          std::vector<Eigen::Vector2d> ends;
+          std::set<std::vector<float>> zs;
+          for (int e = 0; e < c.eval_episodes; ++e) {
+            const agent::EpisodeResult res = trainer.runEpisode(eval_env, task, eval_rng);
+            r.push_back(res.episode_return);
+            ends.emplace_back(res.episode.final_observation[0], res.episode.final_observation[1]);
+            if (res.episode.z.size()) zs.insert(std::vector<float>(res.episode.z.data(), res.episode.z.data() + res.episode.z.rows()));
+          }
           const auto a = analysis::aggregate(r);
           out.row("returns.csv", {study, variant, (long long)seed, (long long)steps, (long long)task, a.mean, a.std});
+          // distinct z (a Gaussian z is always distinct) and goals reached by these episodes
+          const auto cov = analysis::calcCoverage(ends, goals, c.coverage_min_fraction);
+          long long covered = 0;
+          for (double f : cov.fraction) covered += f >= c.coverage_min_fraction;
+          out.row("evaluation.csv", {study, variant, (long long)seed, (long long)steps, (long long)task, (long long)zs.size(), covered});
         }
       };
       auto on_metrics = [&](const agent::TrainMetrics& m) {
-        const double h = m.embedding_entropy.size() ? m.embedding_entropy.mean() : NAN;
+        const bool latent = m.embedding.entropy.size() > 0;
+        const double h = latent ? m.embedding_entropy.mean() : NAN;
+        const double max_mu = latent ? m.embedding.max_abs_mean.maxCoeff() : NAN;
+        const long long at_bound = latent ? m.embedding.at_bound.sum() : 0;
         out.row("training.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)m.env_steps, m.wall_time_s,
                                  m.critic_loss, m.mean_abs_q, m.mean_c, m.inference_log_likelihood, m.clipped_fraction,
-                                 (long long)m.skipped_updates, h});
-        if (!trainer.learner().config().hasLatent()) return;
+                                 (long long)m.skipped_updates, h, m.embedding_log_prob,
+                                 m.inference_log_likelihood - m.embedding_log_prob, m.alpha2, max_mu, at_bound,
+                                 m.policy_log_std_at_bound, m.inference_log_std_at_bound});
+        if (!latent) return;
+        for (int t = 0; t < m.embedding.entropy.size(); ++t)
+          out.row("embedding.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)t, m.embedding.entropy[t],
+                                    m.embedding.max_abs_mean[t], (long long)m.embedding.at_bound[t]});
         analysis::EmbeddingParams p = embeddingParams(trainer.learner());
         const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
         for (int i = 0; i < K.rows(); ++i)
@@ -220,6 +245,12 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     const int H = learner.config().inference.history;
     std::vector<Eigen::Vector2d> ends;
     int rollout = 0;
+    // σ_t per dimension and task: the embedding's standard deviation (Gaussian σ, Bernoulli √(p(1−p)))
+    Eigen::MatrixXd sigma_t;
+    if (learner.config().hasLatent()) {
+      const analysis::EmbeddingParams p = embeddingParams(learner);
+      sigma_t = analysis::calcEmbeddingStd(p);
+    }
     for (int task = 0; task < T; ++task) {
       for (int k = 0; k < c.eval_rollouts; ++k, ++rollout) {
         agent::ActOptions opt;
@@ -243,8 +274,10 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
         for (int i = 0; i < steps; ++i)
           inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
         const auto err = analysis::calcInferenceError(inferred, z.cast<double>());
+        const auto scaled = analysis::calcInferenceError(inferred, z.cast<double>(), sigma_t.col(task));
         for (int i = 0; i < steps; ++i)
-          out.row("inference_error.csv", {study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i]});
+          out.row("inference_error.csv",
+                  {study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i], scaled[i]});
       }
     }
     const auto cov = analysis::calcCoverage(ends, goals, c.coverage_min_fraction);
@@ -298,6 +331,20 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       const auto a = analysis::aggregate(per_seed);
       md << "| final evaluation return (mean over tasks) | " << v << " | – | " << fmtCi(a, 2) << " | " << a.n << " |\n";
     }
+    // Per task: the final return, mean over seeds (the last evaluation of each seed)
+    const auto ct = ret.column("task");
+    for (const auto& v : c.variants) {
+      std::map<std::string, double> last_steps;  // seed -> last evaluation step
+      for (const auto& r : ret.rows)
+        if (r[cv] == v) last_steps[r[cs]] = std::max(last_steps[r[cs]], num(r[ce]));
+      std::map<int, std::vector<double>> per_task;
+      for (const auto& r : ret.rows)
+        if (r[cv] == v && num(r[ce]) == last_steps[r[cs]]) per_task[int(num(r[ct]))].push_back(num(r[cr]));
+      if (per_task.size() < 2) continue;
+      std::ostringstream list;
+      for (const auto& [t, x] : per_task) list << (t ? ", " : "") << "t" << t + 1 << " " << fmtCi(analysis::aggregate(x), 1);
+      md << "| final evaluation return per task | " << v << " | – | " << list.str() << " | " << last_steps.size() << " |\n";
+    }
   }
 
   if (name() == "multigoal") {
@@ -312,9 +359,14 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       std::vector<double> x;
       for (const auto& [s, n] : distinct[v]) x.push_back(n);
       const auto a = analysis::aggregate(x);
+      std::vector<double> sorted = x;
+      std::sort(sorted.begin(), sorted.end());
+      std::ostringstream per_seed;
+      for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
       md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
          << c.coverage_min_fraction << ") | " << v << " | " << (v == "bernoulli" ? "4 of 4" : v == "gaussian" ? "2 of 4" : "–")
-         << " | " << fmtCi(a, 2) << " | " << a.n << " |\n";
+         << " | " << fmtCi(a, 2) << "; median " << (sorted.empty() ? NAN : sorted[sorted.size() / 2])
+         << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
     }
   }
 
@@ -328,31 +380,82 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       if (num(r[cu]) > l.first) l = {num(r[cu]), {}};
       if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
     }
+    std::vector<double> per_j[4];
     for (int j = 1; j < 4; ++j) {
       std::vector<double> x;
       for (const auto& [s, l] : last)
         if (l.second.count(j)) x.push_back(l.second.at(j));
+      per_j[j] = x;
       const auto a = analysis::aggregate(x);
+      std::ostringstream per_seed;
+      for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
       md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | " << (j == 2 ? "≈ 0 (identical tasks)" : "large")
-         << " | " << fmtCi(a) << " | " << a.n << " |\n";
+         << " | " << fmtCi(a) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
+    }
+    // In how many seeds KL(t1‖t3) is the smallest of the three, and its median against the others'
+    int smallest = 0, seeds_n = 0;
+    std::vector<double> ratio;
+    for (const auto& [s, l] : last) {
+      if (!l.second.count(1) || !l.second.count(2) || !l.second.count(3)) continue;
+      ++seeds_n;
+      const double k3 = l.second.at(2), other = std::min(l.second.at(1), l.second.at(3));
+      if (k3 < other) ++smallest;
+      ratio.push_back(other > 0 ? k3 / other : NAN);
+    }
+    auto median = [](std::vector<double> x) {
+      if (x.empty()) return double(NAN);
+      std::sort(x.begin(), x.end());
+      return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
+    };
+    md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of " << seeds_n
+       << " | " << seeds_n << " |\n";
+    if (!per_j[2].empty()) {
+      std::vector<double> others;
+      for (std::size_t i = 0; i < per_j[1].size() && i < per_j[3].size(); ++i) others.push_back(std::min(per_j[1][i], per_j[3][i]));
+      md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
+         << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
     }
   }
 
   if (name() == "two-goal") {
     const auto ie = reports::readCsv(dir / "inference_error.csv");
-    const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column("abs_error");
-    std::map<std::string, std::map<std::string, std::pair<double, int>>> acc;
-    for (const auto& r : ie.rows) {
-      auto& a = acc[r[cv]][r[cs]];
-      a.first += num(r[ce]);
-      a.second += 1;
-    }
-    for (const auto& v : c.variants) {
-      std::vector<double> x;
-      for (const auto& [s, a] : acc[v]) x.push_back(a.first / a.second);
-      const auto a = analysis::aggregate(x);
-      md << "| mean inference error \\|E_q[z\\|a,s^H] − z\\| over steps and rollouts | " << v << " | "
-         << (v == "regularized" ? "lower" : "higher (constant residual)") << " | " << fmtCi(a) << " | " << a.n << " |\n";
+    for (const char* column : {"abs_error_scaled", "abs_error"}) {
+      const bool scaled = std::string(column) == "abs_error_scaled";
+      const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column(column);
+      std::map<std::string, std::map<std::string, std::pair<double, int>>> acc;
+      for (const auto& r : ie.rows) {
+        auto& a = acc[r[cv]][r[cs]];
+        a.first += num(r[ce]);
+        a.second += 1;
+      }
+      std::map<std::string, std::map<std::string, double>> per_seed;
+      for (const auto& v : c.variants) {
+        std::vector<double> x;
+        std::ostringstream list;
+        for (const auto& [s, a] : acc[v]) {
+          x.push_back(a.first / a.second);
+          per_seed[v][s] = x.back();
+          list << (x.size() > 1 ? ", " : "") << x.back();
+        }
+        const auto a = analysis::aggregate(x);
+        md << "| mean inference error " << (scaled ? "\\|E_q[z\\|a,s^H] − z\\| / σ_t" : "\\|E_q[z\\|a,s^H] − z\\| (raw units)")
+           << " over steps and rollouts | " << v << " | " << (v == "regularized" ? "lower" : "higher (constant residual)")
+           << " | " << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
+      }
+      // paired by seed: regularized − unregularized
+      if (per_seed.count("regularized") && per_seed.count("unregularized")) {
+        std::vector<double> d;
+        int lower = 0;
+        for (const auto& [s, e] : per_seed["regularized"])
+          if (per_seed["unregularized"].count(s)) {
+            d.push_back(e - per_seed["unregularized"][s]);
+            lower += d.back() < 0;
+          }
+        const auto a = analysis::aggregate(d);
+        md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
+           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
+           << " | " << a.n << " |\n";
+      }
     }
   }
   md << "\nDefinitions: analysis/goal_coverage.h (coverage), analysis/inference_error.h (inference error),\n"

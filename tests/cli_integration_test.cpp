@@ -220,7 +220,8 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> files = {
       {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
       {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
-      {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error"}},
+      {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error", "abs_error_scaled"}},
+      {"evaluation.csv", {"study", "variant", "seed", "env_steps", "task", "distinct_z", "goals_covered"}},
       {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
       {"trajectories.csv", {"study", "variant", "seed", "task", "rollout", "z0", "z1", "z2", "t", "x", "y"}}};
   for (const std::string study : {"multigoal", "duplicate-tasks", "two-goal"}) {

@@ -283,6 +283,45 @@ TEST(Clamp, BackwardMatchesCentralFiniteDifferencesAwayFromTheBounds) {
   EXPECT_GT((grad.array() == 0.0).count(), 0);  // some entries were outside
 }
 
+TEST(Clamp, InwardModePassesOnlyGradientsThatPointBackInside) {
+  // x beyond the upper bound, beyond the lower bound, and inside; a descent step is x ← x − lr ∂L/∂x.
+  MatrixD x(1, 6);
+  x << 3.0, 3.0, -6.0, -6.0, 0.5, 2.0;
+  MatrixD g(1, 6);
+  g << 0.7, -0.7, -0.4, 0.4, 0.9, 0.2;
+  MatrixD inward = MatrixD::Zero(1, 6), zero = MatrixD::Zero(1, 6);
+  Clamp<double>::backward(x, -5.0, 2.0, g, inward, BoundGradient::kInward);
+  Clamp<double>::backward(x, -5.0, 2.0, g, zero, BoundGradient::kZero);
+  MatrixD expected(1, 6);
+  // above hi: ∂L/∂x > 0 moves x down (passes), < 0 would push it up (blocked); below lo the mirror;
+  // on the boundary hi with ∂L/∂x > 0 it passes too
+  expected << 0.7, 0.0, -0.4, 0.0, 0.9, 0.2;
+  EXPECT_EQ((inward - expected).norm(), 0.0);
+  // the clamp's own derivative traps both outside entries
+  MatrixD expected_zero(1, 6);
+  expected_zero << 0.0, 0.0, 0.0, 0.0, 0.9, 0.0;
+  EXPECT_EQ((zero - expected_zero).norm(), 0.0);
+  EXPECT_EQ(Clamp<double>::countAtBound(x, -5.0, 2.0), 5);
+}
+
+TEST(Clamp, AParameterBeyondItsBoundComesBackUnderTheEntropyPullOnlyInInwardMode) {
+  // One log σ beyond the lower bound −5 and the loss −α1 H = −α1 clamp(log σ) + const: with gradient
+  // descent, the inward mode brings it back inside, the zero mode leaves it where it is.
+  for (const BoundGradient mode : {BoundGradient::kInward, BoundGradient::kZero}) {
+    MatrixD x = MatrixD::Constant(1, 1, -6.0);
+    for (int k = 0; k < 200; ++k) {
+      MatrixD y(1, 1), grad(1, 1);
+      Clamp<double>::forward(x, -5.0, 2.0, y);
+      grad.setZero();
+      // ∂(−α1 y)/∂y = −α1 with α1 = 1: a descent step raises y
+      Clamp<double>::backward(x, -5.0, 2.0, MatrixD::Constant(1, 1, -1.0), grad, mode);
+      x -= 0.05 * grad;
+    }
+    if (mode == BoundGradient::kInward) EXPECT_GT(x(0, 0), -5.0);
+    else EXPECT_EQ(x(0, 0), -6.0);
+  }
+}
+
 // ------------------------------------------------------------------------------------------ Bernoulli
 
 // All 2^d outcomes of d bits, one per column.

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <functional>
 
 #include "agent/trainer.h"
 
@@ -83,7 +84,8 @@ struct GradFixture {
   ReplayBatch batch;
   UpdateNoise<double> noise;
 
-  explicit GradFixture(const std::string& family, const std::string& variant = "embedding") {
+  explicit GradFixture(const std::string& family, const std::string& variant = "embedding",
+                       const std::function<void(LearnerConfig&)>& adjust = {}) {
     config.variant = variant;
     config.embedding.family = family;
     config.embedding.z_size = 2;
@@ -99,6 +101,7 @@ struct GradFixture {
     config.alpha1 = 0.3;
     config.alpha2 = 0.2;
     config.alpha3 = 0.25;
+    if (adjust) adjust(config);
     learner = std::make_unique<SkillLearnerT<double>>(spec, config, 11);
     Rng rng(5);
     const int Z = learner->zSize();
@@ -153,6 +156,86 @@ TEST(SkillLearnerGradients, TaskIdAndFlatVariantsMatchFiniteDifferences) {
   EXPECT_EQ(t.learner->latentSize(), 2);
   EXPECT_LE(gradientError(*t.learner, t.learner->policyNet(), Loss::kActor, t.batch, t.noise), 1e-5);
   EXPECT_LE(gradientError(*t.learner, t.learner->criticNet(), Loss::kCritic, t.batch, t.noise), 1e-5);
+}
+
+TEST(SkillLearnerGradients, PriorKlAnchorIntoBothEmbeddingsMatchesFiniteDifferences) {
+  // −β mean_t KL(p(z|t) ‖ prior) in the actor objective (LearnerConfig::prior_kl), with Q ≡ 0 so that the
+  // anchor and the entropies are all there is, and then with the critic.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.prior_kl = 0.6; });
+    EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
+    auto& critic = f.learner->criticNet();
+    critic.weights(critic.layerCount() - 1).setZero();
+    critic.bias(critic.layerCount() - 1).setZero();
+    EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
+  }
+}
+
+TEST(SkillLearnerGradients, PriorKlAnchorPullsTheGaussianMeanToZeroAndItsObjectiveIsTheClosedForm) {
+  // With Q ≡ 0, α1 = α3 = 0: −J = β mean_t KL(N(μ_t, σ_t) ‖ N(0, I)), and its gradient in μ_t is β μ_t / T.
+  GradFixture f("gaussian", "embedding", [](LearnerConfig& c) {
+    c.prior_kl = 0.5;
+    c.alpha1 = 0;
+    c.alpha3 = 0;
+  });
+  auto& critic = f.learner->criticNet();
+  critic.weights(critic.layerCount() - 1).setZero();
+  critic.bias(critic.layerCount() - 1).setZero();
+  const Eigen::MatrixXd p = f.learner->embeddingParams();  // [μ; log σ] per task
+  double kl = 0;
+  for (int t = 0; t < p.cols(); ++t)
+    for (int k = 0; k < 2; ++k) {
+      const double mu = p(k, t), ls = p(2 + k, t);
+      kl += -ls + 0.5 * (std::exp(2 * ls) + mu * mu) - 0.5;
+    }
+  const UpdateStats s = f.learner->computeGradients(f.batch, f.noise);
+  EXPECT_NEAR(-s.actor_objective, 0.5 * kl / p.cols(), 1e-12);
+  EXPECT_GT(kl, 0.1) << "the initial means are not at the prior";
+}
+
+TEST(SkillLearner, MutualInformationRewardSubtractsAlpha2LogPFromTheAugmentedReward) {
+  // r̂ = r + α2 (log q − log p(z|t)) + α3 H[π] against r̂ = r + α2 log q + α3 H[π]: on the same batch and
+  // networks the mean r̂ differs by exactly −α2 mean log p(z|t).
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture a(family);
+    GradFixture b(family, "embedding", [](LearnerConfig& c) { c.inference_reward = "mutual-information"; });
+    const UpdateStats sa = a.learner->computeGradients(a.batch, a.noise);
+    const UpdateStats sb = b.learner->computeGradients(b.batch, b.noise);
+    EXPECT_EQ(sa.embedding_log_prob, sb.embedding_log_prob) << family;
+    EXPECT_LT(sa.embedding_log_prob, -0.1) << family;  // a non-trivial term
+    // r̂ is stored in float (the Retrace buffers): agreement to float rounding
+    EXPECT_NEAR(sb.mean_r_hat - sa.mean_r_hat, -0.2 * sa.embedding_log_prob, 1e-6) << family;
+    EXPECT_NE(sa.critic_loss, sb.critic_loss) << family;  // the targets changed
+  }
+}
+
+TEST(LearnerConfig, Alpha2ScheduleGoesLinearlyFromItsStartToAlpha2) {
+  LearnerConfig c;
+  c.alpha2 = 0.1;
+  c.alpha2_start = 1.0;
+  c.alpha2_anneal_updates = 100;
+  EXPECT_DOUBLE_EQ(c.alpha2At(0), 1.0);
+  EXPECT_DOUBLE_EQ(c.alpha2At(50), 0.55);
+  EXPECT_DOUBLE_EQ(c.alpha2At(100), 0.1);
+  EXPECT_DOUBLE_EQ(c.alpha2At(1000), 0.1);
+  c.variant = "no-kl";
+  EXPECT_EQ(c.alpha2At(0), 0.0);
+  c.variant = "embedding";
+  c.alpha2_anneal_updates = 0;
+  EXPECT_DOUBLE_EQ(c.alpha2At(0), 0.1);
+}
+
+TEST(SkillLearner, UpdateReportsTheAlpha2ItUsedUnderTheSchedule) {
+  GradFixture f("gaussian", "embedding", [](LearnerConfig& c) {
+    c.alpha2_start = 2.0;
+    c.alpha2_anneal_updates = 4;
+  });
+  std::vector<double> used;
+  for (int k = 0; k < 5; ++k) used.push_back(f.learner->update(f.batch).alpha2);
+  // α2 = 0.2 after the schedule; 2.0, 1.55, 1.1, 0.65 before
+  EXPECT_NEAR(used[0], 2.0, 1e-12);
+  EXPECT_NEAR(used[1], 1.55, 1e-12);
+  EXPECT_NEAR(used[4], 0.2, 1e-12);
 }
 
 TEST(SkillLearner, FlatVariantRejectsSeveralTasks) {
