@@ -165,6 +165,10 @@ struct LearnerConfig {
   //   gradients outside its bounds. inward: a gradient whose descent step points back inside passes (a
   //   parameter beyond a bound can come back); zero: the clamp's own derivative, 0 outside (it is trapped).
   std::string bound_gradient = "inward";
+  // - actor_z: the z of the actor loss (eq. 5). fresh: z ~ p_φ(z|t) drawn anew on the replayed states, for θ
+  //   and φ; replay: θ's gradient at the replay's stored z (the z those states were visited under), φ's at a
+  //   fresh z (one more policy and critic pass).
+  std::string actor_z = "fresh";
 
   EmbeddingConfig embedding;
   PolicyConfig policy;
@@ -197,6 +201,7 @@ struct LearnerConfig {
     v.field("alpha2_start", alpha2_start, 0.0, 1e6);
     v.field("alpha2_anneal_updates", alpha2_anneal_updates, 0, 1000000000);
     v.field("bound_gradient", bound_gradient, {"inward", "zero"});
+    v.field("actor_z", actor_z, {"fresh", "replay"});
     v.section("embedding", embedding);
     v.section("policy", policy);
     v.section("critic", critic);
@@ -214,6 +219,8 @@ struct LearnerConfig {
     if (inference_reward != "log-q" && inference_reward != "mutual-information")
       throw std::invalid_argument("config: inference_reward must be log-q or mutual-information, got " +
                                   inference_reward);
+    if (actor_z != "fresh" && actor_z != "replay")
+      throw std::invalid_argument("config: actor_z must be fresh or replay, got " + actor_z);
     if (bound_gradient != "inward" && bound_gradient != "zero")
       throw std::invalid_argument("config: bound_gradient must be inward or zero, got " + bound_gradient);
     if (batch_size < 1 || batch_size > 4096)

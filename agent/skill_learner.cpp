@@ -347,7 +347,7 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
                                                  UpdateStats& stats) {
   const int BN = batch.columns();
   const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
-  const Scalar alpha1 = Scalar(config_.alpha1), alpha3 = Scalar(config_.alpha3);
+  const Scalar alpha1 = Scalar(config_.alpha1);
   const Scalar tau = Scalar(config_.embedding.temperature);
   row_c_.resize(BN);
   for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(1.0 / n_valid) : Scalar(0);  // weights w_j
@@ -397,55 +397,21 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
     prior_term = static_cast<double>(row_b_.sum()) / T_;
   }
 
-  // a = g_θ(s, z, ε_a) = μ_θ(s,z) + σ_θ(s,z) ε_a   (eq. 14)
-  buildPolicyInput(s_, *cond, pol_in_);
-  pol_raw_ = policy_.forward(pol_in_);
-  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
-  a_new_.resize(A_, BN);
-  DiagGaussian<Scalar>::sample(pol_mean_, pol_log_std_, noise.eps_a, a_new_);
-
   // J(θ, φ) = mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]] + α1 mean_t H[p_φ(z|t)]   (eq. 5, 14, 15)
-  const int in_rows = critic_.inputSize();
-  crit_in_.resize(in_rows, BN);
-  crit_in_.topRows(S_) = s_;
-  crit_in_.middleRows(S_, A_) = a_new_;
-  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = z_new_;
-  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
-  const auto q = critic_.forward(crit_in_);
-  row_b_.resize(BN);
-  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
-  double objective = 0;
-  for (int i = 0; i < BN; ++i)
-    objective += static_cast<double>(row_c_[i]) * (static_cast<double>(q(0, i)) + config_.alpha3 * static_cast<double>(row_b_[i]));
-  // − β mean_t KL(p_φ(z|t) ‖ prior)   (LearnerConfig::prior_kl)
-  objective += config_.alpha1 * entropy_term - config_.prior_kl * prior_term;
-  stats.actor_objective = objective;
-
-  // Gradients of the loss −J. Through the critic (input only: ω is not trained by the actor loss):
-  q_grad_.resize(1, BN);
-  q_grad_ = -row_c_;
-  const auto dx = critic_.backward(q_grad_, Backprop::kInput);
-  da_ = dx.middleRows(S_, A_);
-  if (dz_ > 0) dz_new_ = dx.middleRows(S_ + A_, dz_);
-
-  // ∂/∂μ = ∂/∂a, ∂/∂log σ = ∂/∂a ⊙ σ ⊙ ε_a − α3 w_j (∂H/∂log σ = 1)
-  dmean_.setZero(A_, BN);
-  dlog_std_.setZero(A_, BN);
-  DiagGaussian<Scalar>::sampleBackward(pol_log_std_, noise.eps_a, da_, dmean_, dlog_std_);
-  row_b_ = -alpha3 * row_c_;
-  DiagGaussian<Scalar>::entropyBackward(row_b_, dlog_std_);
-
-  // head: mean = c + h tanh(m) → ∂/∂m = ∂/∂mean ⊙ h ⊙ (1 − tanh²(m)); log σ = clamp(l)
-  pol_raw_grad_.setZero(2 * A_, BN);
-  pol_raw_grad_.topRows(A_) = (dmean_.array() * (Scalar(1) - pol_raw_.topRows(A_).array().tanh().square())).matrix();
-  pol_raw_grad_.topRows(A_).array().colwise() *= half_.array();
-  Clamp<Scalar>::backward(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_, dlog_std_,
-                          pol_raw_grad_.bottomRows(A_), bound_mode_);
-  const auto dpol = policy_.backward(pol_raw_grad_, dz_ > 0 ? Backprop::kParamsAndInput : Backprop::kParams);
+  //   − β mean_t KL(p_φ(z|t) ‖ prior)   (LearnerConfig::prior_kl)
+  const double embedding_terms = config_.alpha1 * entropy_term - config_.prior_kl * prior_term;
+  if (dz_ > 0 && config_.actor_z == "replay") {
+    // θ's gradient at the replay's stored z (the z the states were visited under), φ's at the fresh z; the
+    // second pass leaves θ's gradient alone
+    stats.actor_objective = actorPass(batch, noise, cond_b_, Backprop::kParams) + embedding_terms;
+    stats.embedding_objective = actorPass(batch, noise, z_new_, Backprop::kInput) + embedding_terms;
+  } else {
+    stats.actor_objective = actorPass(batch, noise, *cond, dz_ > 0 ? Backprop::kParamsAndInput : Backprop::kParams) +
+                            embedding_terms;
+    stats.embedding_objective = stats.actor_objective;
+  }
   if (dz_ == 0) return;
-
-  // ∂/∂z = ∂Q/∂z + ∂(policy terms)/∂z, then back to φ through the reparameterization
-  dz_new_ += dpol.bottomRows(dz_);
+  // ∂/∂z = ∂Q/∂z + ∂(policy terms)/∂z (actorPass, in dz_new_), then back to φ through the reparameterization
   emb_grad_.setZero(emb_out_.rows(), T_);
   row_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
   const bool prior = config_.prior_kl > 0;
@@ -479,6 +445,62 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   }
   embedding_.backward(emb_grad_, Backprop::kParams);
 }
+
+// One pass of the actor loss at the conditioning `cond` (the fresh z, the replay's z, one-hot t or nothing):
+// a = g_θ(s, cond, ε_a), Q_ω(s, a; cond, t) + α3 H[π_θ(·|s, cond)] with the batch weights row_c_. Adds θ's
+// gradient of −J when policy_mode includes kParams, and leaves ∂(−J)/∂cond in dz_new_ when it includes kInput
+// (d_z > 0). Returns mean_j [Q + α3 H].
+template <typename Scalar>
+double SkillLearnerT<Scalar>::actorPass(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, const Matrix& cond,
+                                        Backprop policy_mode) {
+  const int BN = batch.columns();
+  const Scalar alpha3 = Scalar(config_.alpha3);
+  // a = g_θ(s, z, ε_a) = μ_θ(s,z) + σ_θ(s,z) ε_a   (eq. 14)
+  buildPolicyInput(s_, cond, pol_in_);
+  pol_raw_ = policy_.forward(pol_in_);
+  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
+  a_new_.resize(A_, BN);
+  DiagGaussian<Scalar>::sample(pol_mean_, pol_log_std_, noise.eps_a, a_new_);
+
+  // mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]]   (eq. 5, 14)
+  const int in_rows = critic_.inputSize();
+  crit_in_.resize(in_rows, BN);
+  crit_in_.topRows(S_) = s_;
+  crit_in_.middleRows(S_, A_) = a_new_;
+  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = cond;
+  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
+  const auto q = critic_.forward(crit_in_);
+  row_b_.resize(BN);
+  DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
+  double objective = 0;
+  for (int i = 0; i < BN; ++i)
+    objective += static_cast<double>(row_c_[i]) * (static_cast<double>(q(0, i)) + config_.alpha3 * static_cast<double>(row_b_[i]));
+
+  // Gradients of the loss −J. Through the critic (input only: ω is not trained by the actor loss):
+  q_grad_.resize(1, BN);
+  q_grad_ = -row_c_;
+  const auto dx = critic_.backward(q_grad_, Backprop::kInput);
+  da_ = dx.middleRows(S_, A_);
+  if (dz_ > 0) dz_new_ = dx.middleRows(S_ + A_, dz_);
+
+  // ∂/∂μ = ∂/∂a, ∂/∂log σ = ∂/∂a ⊙ σ ⊙ ε_a − α3 w_j (∂H/∂log σ = 1)
+  dmean_.setZero(A_, BN);
+  dlog_std_.setZero(A_, BN);
+  DiagGaussian<Scalar>::sampleBackward(pol_log_std_, noise.eps_a, da_, dmean_, dlog_std_);
+  row_b_ = -alpha3 * row_c_;
+  DiagGaussian<Scalar>::entropyBackward(row_b_, dlog_std_);
+
+  // head: mean = c + h tanh(m) → ∂/∂m = ∂/∂mean ⊙ h ⊙ (1 − tanh²(m)); log σ = clamp(l)
+  pol_raw_grad_.setZero(2 * A_, BN);
+  pol_raw_grad_.topRows(A_) = (dmean_.array() * (Scalar(1) - pol_raw_.topRows(A_).array().tanh().square())).matrix();
+  pol_raw_grad_.topRows(A_).array().colwise() *= half_.array();
+  Clamp<Scalar>::backward(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_, dlog_std_,
+                          pol_raw_grad_.bottomRows(A_), bound_mode_);
+  const auto dpol = policy_.backward(pol_raw_grad_, policy_mode);
+  if (policy_mode != Backprop::kParams) dz_new_ += dpol.bottomRows(dz_);
+  return objective;
+}
+
 
 template <typename Scalar>
 void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats) {

@@ -34,7 +34,9 @@ namespace skillspace::agent {
 struct UpdateStats {
   bool skipped = false;         // a non-finite loss or gradient: no parameter was changed
   double critic_loss = 0;       // ½ mean (Q_ω − Q_ret)²
-  double actor_objective = 0;   // mean Q(s, a; z, t) + α3 H[π] + α1 mean_t H[p(z|t)]
+  double actor_objective = 0;   // mean Q(s, a; z, t) + α3 H[π] + α1 mean_t H[p(z|t)] − β mean_t KL(p(z|t) ‖ prior)
+  double embedding_objective = 0;  // the objective φ ascends: the same at the fresh z (equal to actor_objective
+                                   // unless actor_z = replay, where θ's is at the replay's z)
   double inference_log_likelihood = 0;  // mean log q_ψ(z|a, s^H) of the replayed z (before its step)
   double mean_abs_q = 0;        // mean |Q_ω(s_j, u_j)|
   double mean_c = 0;            // mean trace c_k
@@ -166,6 +168,7 @@ class SkillLearnerT {
   void latentFromBatch(const ReplayBatch& batch, Matrix& cond) const;
   void embeddingForward(Matrix& params_per_task) const;  // on a mutable copy: const queries
   double flopsOf(const Mlp<Scalar>& net, int columns, bool backward, bool input_grad) const;
+  double actorPass(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, const Matrix& cond, Backprop policy_mode);
 
   dynamics::EnvSpec spec_;
   LearnerConfig config_;

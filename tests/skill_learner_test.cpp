@@ -45,13 +45,14 @@ void fillReplay(ReplayBuffer& replay, int S, int A, int Z, int T, bool bernoulli
   }
 }
 
-enum class Loss { kCritic, kActor, kInference };
+enum class Loss { kCritic, kActor, kInference, kEmbedding };
 
 double lossOf(const UpdateStats& s, Loss which) {
   switch (which) {
     case Loss::kCritic: return s.critic_loss;
     case Loss::kActor: return -s.actor_objective;
     case Loss::kInference: return -s.inference_log_likelihood;
+    case Loss::kEmbedding: return -s.embedding_objective;
   }
   return 0;
 }
@@ -191,6 +192,21 @@ TEST(SkillLearnerGradients, PriorKlAnchorPullsTheGaussianMeanToZeroAndItsObjecti
   const UpdateStats s = f.learner->computeGradients(f.batch, f.noise);
   EXPECT_NEAR(-s.actor_objective, 0.5 * kl / p.cols(), 1e-12);
   EXPECT_GT(kl, 0.1) << "the initial means are not at the prior";
+}
+
+TEST(SkillLearnerGradients, ActorAtTheReplayZMatchesFiniteDifferencesOfBothObjectives) {
+  // actor_z = replay: θ ascends the objective at the replay's stored z, φ the one at a fresh z.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.actor_z = "replay"; });
+    EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
+    EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kEmbedding, f.batch, f.noise), 1e-5) << family;
+    // the two objectives differ (the stored z is not the fresh one), and the fresh one is the default's
+    GradFixture g(family);
+    const UpdateStats sf = f.learner->computeGradients(f.batch, f.noise);
+    const UpdateStats sg = g.learner->computeGradients(g.batch, g.noise);
+    EXPECT_NE(sf.actor_objective, sf.embedding_objective) << family;
+    EXPECT_DOUBLE_EQ(sf.embedding_objective, sg.actor_objective) << family;
+  }
 }
 
 TEST(SkillLearner, MutualInformationRewardSubtractsAlpha2LogPFromTheAugmentedReward) {
