@@ -495,7 +495,8 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "returns", g.str())) written.push_back(f);
   }
-  if (name() == "duplicate-tasks") {
+  // (no KL rows when the learner has no latent, e.g. --set learner.variant="task-id": no figure then)
+  if (name() == "duplicate-tasks" && !reports::readCsv(dir / "kl.csv").rows.empty()) {
     std::ostringstream g;
     g << "set key top right\nset termoption noenhanced\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
       << "set xlabel 'learner updates'\nset ylabel 'KL'\nplot ";
