@@ -85,9 +85,10 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
     const int H = config_.inference.history;
     embedding_ = Mlp<Scalar>(T_, {}, bernoulli_ ? dz_ : 2 * dz_, T_);
     embedding_.init(rng_);
-    // Gaussian: log-std rows start at embedding.init_log_std (default 0: σ = 1), the means at a random linear
-    // map of one-hot(t).
+    // Gaussian: log-std rows start at embedding.init_log_std (default 0: σ = 1), the means at
+    // embedding.init_mean_scale times a random linear map of one-hot(t) (default 1).
     if (!bernoulli_) {
+      embedding_.weights(0).topRows(dz_) *= Scalar(config_.embedding.init_mean_scale);
       embedding_.weights(0).bottomRows(dz_).setZero();
       embedding_.bias(0).tail(dz_).setConstant(Scalar(config_.embedding.init_log_std));
     }
