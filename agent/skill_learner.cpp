@@ -249,10 +249,10 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   // p(z|t)/b(z|t) of the retrace.z_ratio option, and the I(z; a, s^H | t) estimate of the diagnostics
   if (dz_ > 0) {
     embeddingForward(emb_out_);
-    z_mu_.resize(emb_out_.rows(), BN);
-    for (int i = 0; i < BN; ++i) z_mu_.col(i) = emb_out_.col(batch.task[i]);
-    if (bernoulli_) Bernoulli<Scalar>::logPmf(cond_b_, z_mu_, row_b_);
-    else DiagGaussian<Scalar>::logDensity(cond_b_, z_mu_.topRows(dz_), z_mu_.bottomRows(dz_), row_b_);
+    emb_cols_.resize(emb_out_.rows(), BN);  // its own buffer: z_mu_ has another shape (no reallocation per update)
+    for (int i = 0; i < BN; ++i) emb_cols_.col(i) = emb_out_.col(batch.task[i]);
+    if (bernoulli_) Bernoulli<Scalar>::logPmf(cond_b_, emb_cols_, row_b_);
+    else DiagGaussian<Scalar>::logDensity(cond_b_, emb_cols_.topRows(dz_), emb_cols_.bottomRows(dz_), row_b_);
     for (int i = 0; i < BN; ++i) log_pz_f_[i] = static_cast<float>(row_b_[i]);
     stats.embedding_log_prob = maskedMean(log_pz_f_, batch.valid, n_valid);
   }

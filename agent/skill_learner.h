@@ -199,6 +199,7 @@ class SkillLearnerT {
   Matrix z_new_, z_soft_, z_mu_, z_log_std_, z_logits_, dz_new_, dz_mu_, dz_log_std_, dz_logits_;
   Matrix a_new_, da_, dmean_, dlog_std_;
   Matrix inf_raw_, inf_mu_, inf_log_std_, inf_grad_, inf_grad_mu_, inf_grad_ls_, empty_;
+  Matrix emb_cols_;    // the embedding's parameters per batch column (log p(z|t) of the replayed z)
   Matrix prior_zero_;  // d_z × T zeros: the prior's μ and log σ (N(0, I)) or logits (Bernoulli(½))
   Matrix dtask_a_, dtask_b_;
   UpdateNoise<Scalar> noise_;
