@@ -183,7 +183,6 @@ struct LearnerConfig {
   TrainerConfig trainer;
 
   bool hasLatent() const { return variant == "embedding" || variant == "no-kl"; }
-  double effectiveAlpha2() const { return variant == "embedding" ? alpha2 : 0.0; }
   // α2 after `updates` learner updates (the schedule above; 0 for every variant but embedding).
   double alpha2At(long long updates) const {
     if (variant != "embedding") return 0.0;

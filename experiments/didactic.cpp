@@ -296,6 +296,13 @@ std::string fmtCi(const analysis::Aggregate& a, int precision = 3) {
 
 double num(const std::string& s) { return std::stod(s); }
 
+// The median (the mean of the middle two for an even count); NaN when empty.
+double median(std::vector<double> x) {
+  if (x.empty()) return NAN;
+  std::sort(x.begin(), x.end());
+  return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
+}
+
 std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
   DidacticConfig c;
   c.study = text_.name;
@@ -364,20 +371,13 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       std::vector<double> x;
       for (const auto& [s, n] : distinct[v]) x.push_back(n);
       const auto a = analysis::aggregate(x);
-      std::vector<double> sorted = x;
-      std::sort(sorted.begin(), sorted.end());
+      const double med = median(x);
       std::ostringstream per_seed;
       for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
       md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
          << c.coverage_min_fraction << ") | " << v << " | " << (v == "bernoulli" ? "4 of 4" : v == "gaussian" ? "2 of 4" : "–")
-         << " | " << fmtCi(a, 2) << "; median "
-         << (sorted.empty() ? NAN
-                            : sorted.size() % 2 ? sorted[sorted.size() / 2]
-                                                : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]))
+         << " | " << fmtCi(a, 2) << "; median " << med
          << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
-      const double med = sorted.empty() ? NAN
-                                        : sorted.size() % 2 ? sorted[sorted.size() / 2]
-                                                            : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
       std::ostringstream ours;
       ours << "median " << med << " goals; per seed " << per_seed.str();
       if (v == "bernoulli") verdict("Bernoulli z covers 4 of 4 goals (median over seeds)", med >= 4, ours.str());
@@ -417,11 +417,6 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       if (k3 < other) ++smallest;
       ratio.push_back(other > 0 ? k3 / other : NAN);
     }
-    auto median = [](std::vector<double> x) {
-      if (x.empty()) return double(NAN);
-      std::sort(x.begin(), x.end());
-      return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
-    };
     md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of " << seeds_n
        << " | " << seeds_n << " |\n";
     if (!per_j[2].empty()) {
