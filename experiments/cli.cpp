@@ -9,7 +9,7 @@
 #include "experiments/aggregate_runs.h"
 #include "experiments/bench.h"
 #include "experiments/config_io.h"
-#include "experiments/resume.h"
+#include "experiments/unit_runner.h"
 #include "experiments/study.h"
 #include "reports/atomic_file.h"
 #include "reports/run_directory.h"
@@ -100,39 +100,16 @@ std::string joinArgs(int argc, char** argv) {
   return s;
 }
 
-// Runs `study` into `dir` (config.toml already written) under the manifest `rm`, which it keeps up to date:
-// status running, then success or failed. After success the units/ checkpoints are removed.
-int executeRun(Study& study, const fs::path& dir, ResumableManifest& rm, const RunArgs& a, bool resume) {
-  reports::RunManifest& m = rm.manifest;
-  m.status = "running";
-  m.end_time.clear();
-  writeResumableManifest(dir, rm);
-
+// Runs `study` into `dir` under the manifest `m` (experiments/unit_runner.h, runInDirectory).
+int executeRun(Study& study, const fs::path& dir, reports::RunManifest& m, const RunArgs& a, bool resume) {
   RunContext ctx;
-  ctx.dir = dir;
   ctx.seeds = study.seeds();
   ctx.threads = m.threads;
-  ctx.jobs = rm.jobs;
+  ctx.jobs = m.jobs;
   ctx.quiet = a.quiet;
   ctx.resume = resume;
   ctx.log = &std::cerr;
-  ctx.outputs = {"config.toml", "manifest.json"};
-  const auto t0 = std::chrono::steady_clock::now();
-  auto finish = [&](const std::string& status) {
-    m.end_time = reports::nowIso8601();
-    m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    m.status = status;
-    m.outputs = ctx.outputs;
-    writeResumableManifest(dir, rm);
-  };
-  try {
-    study.run(ctx);
-  } catch (const std::exception& e) {
-    finish(std::string("failed: ") + e.what());
-    throw;
-  }
-  finish("success");
-  RunUnits::remove(dir);  // (the didactic suite removes its studies' own after each)
+  runInDirectory(study, dir, m, ctx);
   if (!a.quiet) std::cerr << m.study << ": done in " << m.wall_seconds << " s; outputs in " << dir.string() << "\n";
   std::cout << (dir / "summary.md").string() << "\n";
   return 0;
@@ -152,8 +129,8 @@ int doResume(const RunArgs& a, bool threads_given) {
                       "); --set and --seeds cannot change it: drop them, or start a new run with another --out");
   if (!a.out.empty() || a.force)
     throw ConfigError("--resume " + a.resume + " writes into that directory; drop --out and --force");
-  ResumableManifest rm = readResumableManifest(dir);
-  if (rm.manifest.status == "success") {
+  reports::RunManifest m = readRunManifest(dir);
+  if (m.status == "success") {
     std::cerr << "skillspace: " << dir.string() << " is already complete (manifest.json says success); nothing to do\n";
     std::cout << (dir / "summary.md").string() << "\n";
     return 0;
@@ -164,20 +141,20 @@ int doResume(const RunArgs& a, bool threads_given) {
       !(fs::exists(a.target) && fs::equivalent(a.target, dir / "config.toml")))
     throw ConfigError("--resume " + a.resume + " holds a run of " + study_name + ", not " + a.target +
                       "; drop the STUDY argument (the run's own config.toml is used)");
-  if (threads_given && a.threads != rm.manifest.threads)
-    throw ConfigError("--resume " + a.resume + " was run with --threads " + std::to_string(rm.manifest.threads) +
+  if (threads_given && a.threads != m.threads)
+    throw ConfigError("--resume " + a.resume + " was run with --threads " + std::to_string(m.threads) +
                       ", got --threads " + std::to_string(a.threads) + "; drop --threads or pass the same");
   auto study = makeStudy(study_name);
   study->configure(table);
   checkUnitCheckpoints(dir);  // a corrupt checkpoint is refused before anything is written
-  if (rm.manifest.git_revision != SKILLSPACE_GIT_REVISION)
-    std::cerr << "skillspace: note: " << dir.string() << " was started by git " << rm.manifest.git_revision
+  if (m.git_revision != SKILLSPACE_GIT_REVISION)
+    std::cerr << "skillspace: note: " << dir.string() << " was started by git " << m.git_revision
               << ", this is git " << SKILLSPACE_GIT_REVISION << "; a resumed run equals a straight one only for the same build\n";
   // The output does not depend on --jobs: a resume may use another one (default: the run's own).
-  if (!a.jobs.empty()) rm.jobs = parseJobs(a.jobs);
-  rm.resumed.push_back(reports::nowIso8601());
-  if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << rm.resumed.size() << ")\n";
-  return executeRun(*study, dir, rm, a, true);
+  if (!a.jobs.empty()) m.jobs = parseJobs(a.jobs);
+  m.resumed.push_back(reports::nowIso8601());
+  if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << m.resumed.size() << ")\n";
+  return executeRun(*study, dir, m, a, true);
 }
 
 int doRun(const RunArgs& a, const std::string& command_line, bool threads_given) {
@@ -199,19 +176,18 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
                            "# Resolved config of this run: `skillspace run " + (dir / "config.toml").string() +
                                "` repeats it.\n" + study->resolvedConfig());
 
-  ResumableManifest rm;
-  reports::RunManifest& m = rm.manifest;
+  reports::RunManifest m;
   m.study = study_name;
   m.skillspace_version = SKILLSPACE_VERSION;
   m.git_revision = SKILLSPACE_GIT_REVISION;
   m.command_line = command_line;
   m.seeds = study->seeds();
   m.threads = a.threads;
-  rm.jobs = jobs;
+  m.jobs = jobs;
   m.cpu_model = reports::readCpuModel();
   m.hostname = reports::readHostname();
   m.start_time = reports::nowIso8601();
-  return executeRun(*study, dir, rm, a, false);
+  return executeRun(*study, dir, m, a, false);
 }
 
 // `skillspace report DIR`: one run directory, or the OUT of run_seeds.sh (seed-*/ runs, aggregated into DIR)

@@ -13,7 +13,8 @@
 #include "analysis/embedding_kl.h"
 #include "analysis/goal_coverage.h"
 #include "analysis/inference_error.h"
-#include "experiments/resume.h"
+#include "experiments/claims.h"
+#include "experiments/unit_runner.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 #include "reports/figures.h"
@@ -55,6 +56,26 @@ Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
   return h;
 }
 
+// The CSV files of a didactic run (reports/README.md); trajectories.csv has one z column per dimension.
+CsvSchema didacticSchema(int dz) {
+  std::vector<std::string> traj_header = {"study", "variant", "seed", "task", "rollout"};
+  for (int k = 0; k < dz; ++k) traj_header.push_back("z" + std::to_string(k));
+  for (const char* h : {"t", "x", "y"}) traj_header.push_back(h);
+  return {
+      {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
+      {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
+      {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error", "abs_error_scaled"}},
+      {"trajectories.csv", traj_header},
+      {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
+      {"evaluation.csv", {"study", "variant", "seed", "env_steps", "task", "distinct_z", "goals_covered"}},
+      {"embedding.csv", {"study", "variant", "seed", "update", "task", "entropy", "max_abs_mean", "params_at_bound"}},
+      {"training.csv",
+       {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
+        "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean",
+        "embedding_log_prob", "mutual_information", "alpha2", "max_abs_mean", "params_at_bound",
+        "policy_log_std_at_bound", "inference_log_std_at_bound"}}};
+}
+
 class Didactic final : public ConfiguredStudy<DidacticConfig> {
  public:
   explicit Didactic(const StudyText& text) : text_(text) { config_.study = text.name; applyStudyDefaults(); }
@@ -71,69 +92,31 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     config_ = c;
   }
 
-  // One unit per variant × seed (experiments/resume.h), checkpointed at every evaluation boundary; up to
-  // ctx.jobs of them at once.
+  // One unit per variant × seed (experiments/unit_runner.h), checkpointed at every evaluation boundary; up
+  // to ctx.jobs of them at once.
   void run(RunContext& ctx) override {
     const auto& c = config_;
     dynamics::PointMass probe(c.env);
     const int T = probe.spec().task_count;
-    const int dz = c.learner.embedding.z_size;
-    std::vector<std::string> traj_header = {"study", "variant", "seed", "task", "rollout"};
-    for (int k = 0; k < dz; ++k) traj_header.push_back("z" + std::to_string(k));
-    for (const char* h : {"t", "x", "y"}) traj_header.push_back(h);
-    const CsvSchema schema = {
-        {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
-        {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
-        {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error", "abs_error_scaled"}},
-        {"trajectories.csv", traj_header},
-        {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
-        {"evaluation.csv", {"study", "variant", "seed", "env_steps", "task", "distinct_z", "goals_covered"}},
-        {"embedding.csv", {"study", "variant", "seed", "update", "task", "entropy", "max_abs_mean", "params_at_bound"}},
-        {"training.csv",
-         {"study", "variant", "seed", "update", "env_steps", "wall_time_s", "critic_loss", "mean_abs_q", "mean_c",
-          "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean",
-          "embedding_log_prob", "mutual_information", "alpha2", "max_abs_mean", "params_at_bound",
-          "policy_log_std_at_bound", "inference_log_std_at_bound"}}};
-    RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
-
+    const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
     const auto layout = dynamics::makeTaskLayout(c.env);
     std::vector<analysis::GoalRegion> goals;
     for (const auto& g : layout.goals) goals.push_back({g.x, g.y, c.env.goal_radius});
 
-    // The units in their fixed order (the order of the CSV rows), with what earlier processes did.
-    struct Unit {
-      std::string variant, name;
-      int seed;
-    };
-    std::vector<Unit> list;
+    // The units in their fixed order (the order of the CSV rows): variant × seed.
+    std::vector<UnitSpec> specs;
+    std::vector<std::string> unit_variant;
     for (const auto& variant : c.variants)
-      for (int seed : ctx.seeds) list.push_back({variant, variant + "-seed" + std::to_string(seed), seed});
-    const std::int64_t per_run = c.env_steps;
-    RunProgress progress(name(), per_run * std::int64_t(list.size()), ctx.quiet, *ctx.log);
-    std::vector<UnitRows> rows(list.size(), UnitRows(schema));
-    std::vector<std::size_t> todo;
-    for (std::size_t u = 0; u < list.size(); ++u) {
-      const agent::Checkpoint* saved = units.find(list[u].name);
-      if (saved) rows[u].load(*saved);
-      if (units.isDone(list[u].name)) progress.skip(u, per_run);
-      else if (saved)  // the steps its Trainer had (study/env_steps; older files: the evaluation boundary)
-        progress.skip(u, saved->has("study/env_steps") ? saved->getInt("study/env_steps") : saved->getInt("study/eval_target"));
-      if (!units.isDone(list[u].name)) todo.push_back(u);
-    }
-
-    // Up to --jobs units at once: each has its own environments, Trainer, RNGs and rows.
-    runUnitsInParallel(ctx.jobs, todo.size(), [&](std::size_t k) {
-      const std::size_t u = todo[k];
-      const std::string& variant = list[u].variant;
-      const std::string& unit = list[u].name;
-      const int seed = list[u].seed;
-      agent::LearnerConfig lc = c.learnerFor(variant);
-      if (ctx.threads > 1) {  // --threads N: N actor threads (threaded mode is not bit-identical per seed)
-        lc.trainer.deterministic = false;
-        lc.actor.threads = ctx.threads;
+      for (int seed : ctx.seeds) {
+        specs.push_back({variant + "-seed" + std::to_string(seed), seed, c.env_steps});
+        unit_variant.push_back(variant);
       }
-      UnitRows& out = rows[u];
-      const agent::Checkpoint* saved = units.find(unit);
+    UnitRunner runner(ctx, name(), schema, resolvedConfig(), specs);
+    runner.run([&](Unit& unit) {
+      const std::string& variant = unit_variant[unit.index()];
+      const int seed = unit.seed();
+      const agent::LearnerConfig lc = unit.learnerConfig(c.learnerFor(variant));
+      UnitRows& out = unit.rows();
       dynamics::PointMass env(c.env), eval_env(c.env);
       agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
       Rng eval_rng(static_cast<std::uint64_t>(seed) * 7919u + 17u);
@@ -178,31 +161,12 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
           for (int j = 0; j < K.cols(); ++j)
             if (i != j) out.row("kl.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)i, (long long)j, K(i, j)});
       };
-      auto on_progress = [&](std::int64_t steps, std::int64_t) { progress.set(u, steps); };
-      // The evaluation boundaries: min(P, N), min(2P, N), ..., N; a checkpoint after each but the last.
-      std::int64_t target = std::min<std::int64_t>(c.eval_period, per_run);
-      if (saved) {
-        agent::restoreTrainer(trainer, *saved);
-        saved->getRng("study/eval_rng", eval_rng);
-        target = std::min<std::int64_t>(saved->getInt("study/eval_target") + c.eval_period, per_run);
-      } else {
-        evaluate(0);
-      }
-      for (;; target = std::min(target + c.eval_period, per_run)) {
-        trainer.train(env, target, on_metrics, on_progress);
-        evaluate(trainer.envSteps());
-        if (target >= per_run) break;
-        agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
-        ck.putRng("study/eval_rng", eval_rng);
-        ck.putInt("study/eval_target", target);
-        ck.putInt("study/env_steps", trainer.envSteps());
-        units.save(unit, std::move(ck), out, false);
-      }
+      // An evaluation at 0 steps, then at every boundary (eval_period steps), a checkpoint after each but the last.
+      if (!unit.saved()) evaluate(0);
+      trainInChunks(unit, trainer, env, eval_rng, {c.env_steps, c.eval_period, on_metrics, evaluate});
       finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
-      units.save(unit, agent::Checkpoint{}, out, true);
-      progress.set(u, per_run);
     });
-    writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
+    runner.writeCsvs();
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 
@@ -288,20 +252,7 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
   StudyText text_;
 };
 
-std::string fmtCi(const analysis::Aggregate& a, int precision = 3) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, a.mean, precision, a.ci95_low, precision, a.ci95_high);
-  return buf;
-}
-
 double num(const std::string& s) { return std::stod(s); }
-
-// The median (the mean of the middle two for an even count); NaN when empty.
-double median(std::vector<double> x) {
-  if (x.empty()) return NAN;
-  std::sort(x.begin(), x.end());
-  return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
-}
 
 std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
   DidacticConfig c;
@@ -312,11 +263,6 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     throw std::runtime_error(e.what());
   }
   std::ostringstream md;
-  // The paper's claims with their pass rules (issue 10's "done when"), judged from the rows below
-  std::vector<std::string> verdicts;
-  auto verdict = [&](const std::string& claim, bool reproduced, const std::string& ours) {
-    verdicts.push_back("- " + claim + ": **" + (reproduced ? "reproduced" : "not reproduced") + "** (" + ours + ")");
-  };
   md << "# " << name() << "\n\n" << description() << ".\n\n"
      << "Generated by `skillspace report` from the CSV files of this directory. Values are means over seeds with\n"
      << "the 95 % confidence interval of the mean (Student's t); n = number of seeds.\n\n"
@@ -360,101 +306,63 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   }
 
   if (name() == "multigoal") {
-    const auto cov = reports::readCsv(dir / "coverage.csv");
-    const auto cv = cov.column("variant"), cs = cov.column("seed"), cg = cov.column("goal"), cf = cov.column("fraction");
-    std::map<std::string, std::map<std::string, int>> distinct;
-    for (const auto& r : cov.rows) {
-      int& n = distinct[r[cv]][r[cs]];  // seeds with no covered goal still get a 0 entry
-      if (num(r[cg]) >= 0 && num(r[cf]) >= c.coverage_min_fraction) ++n;
-    }
     for (const auto& v : c.variants) {
       std::vector<double> x;
-      for (const auto& [s, n] : distinct[v]) x.push_back(n);
+      for (const auto& [seed, n] : goalsCoveredPerSeed(dir, v, c.coverage_min_fraction)) x.push_back(n);
       const auto a = analysis::aggregate(x);
-      const double med = median(x);
       std::ostringstream per_seed;
       for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
       md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
-         << c.coverage_min_fraction << ") | " << v << " | " << (v == "bernoulli" ? "4 of 4" : v == "gaussian" ? "2 of 4" : "–")
-         << " | " << fmtCi(a, 2) << "; median " << med
-         << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
-      std::ostringstream ours;
-      ours << "median " << med << " goals; per seed " << per_seed.str();
-      if (v == "bernoulli") verdict("Bernoulli z covers 4 of 4 goals (median over seeds)", med >= 4, ours.str());
-      if (v == "gaussian") verdict("Gaussian z covers 2 of 4 goals (median over seeds)", med >= 2, ours.str());
+         << c.coverage_min_fraction << ") | " << v << " | " << paperValue(name(), v, "–") << " | " << fmtCi(a, 2)
+         << "; median " << median(x) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
     }
   }
 
   if (name() == "duplicate-tasks") {
-    const auto kl = reports::readCsv(dir / "kl.csv");
-    const auto cs = kl.column("seed"), cu = kl.column("update"), ci = kl.column("task_i"), cj = kl.column("task_j"), ck = kl.column("kl");
-    std::map<std::string, std::pair<double, std::map<int, double>>> last;  // seed -> (update, j -> KL(t0‖tj))
-    for (const auto& r : kl.rows) {
-      if (num(r[ci]) != 0) continue;
-      auto& l = last[r[cs]];
-      if (num(r[cu]) > l.first) l = {num(r[cu]), {}};
-      if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
-    }
+    const auto last = finalKlFromFirstTask(dir);
     std::vector<double> per_j[4];
     for (int j = 1; j < 4; ++j) {
-      std::vector<double> x;
-      for (const auto& [s, l] : last)
-        if (l.second.count(j)) x.push_back(l.second.at(j));
-      per_j[j] = x;
-      const auto a = analysis::aggregate(x);
+      for (const auto& [s, kl] : last)
+        if (kl.count(j)) per_j[j].push_back(kl.at(j));
+      const auto a = analysis::aggregate(per_j[j]);
       std::ostringstream per_seed;
-      for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
-      md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | " << (j == 2 ? "≈ 0 (identical tasks)" : "large")
-         << " | " << fmtCi(a) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
+      for (std::size_t i = 0; i < per_j[j].size(); ++i) per_seed << (i ? ", " : "") << per_j[j][i];
+      md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | "
+         << (j == 2 ? paperValue(name(), "embedding", "≈ 0") : "large") << " | " << fmtCi(a) << "; per seed "
+         << per_seed.str() << " | " << a.n << " |\n";
     }
     // In how many seeds KL(t1‖t3) is the smallest of the three, and its median against the others'
     int smallest = 0, seeds_n = 0;
-    std::vector<double> ratio;
-    for (const auto& [s, l] : last) {
-      if (!l.second.count(1) || !l.second.count(2) || !l.second.count(3)) continue;
+    std::vector<double> others;
+    for (const auto& [s, kl] : last) {
+      if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
       ++seeds_n;
-      const double k3 = l.second.at(2), other = std::min(l.second.at(1), l.second.at(3));
-      if (k3 < other) ++smallest;
-      ratio.push_back(other > 0 ? k3 / other : NAN);
+      others.push_back(std::min(kl.at(1), kl.at(3)));
+      smallest += kl.at(2) < others.back();
     }
     md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of " << seeds_n
        << " | " << seeds_n << " |\n";
-    if (!per_j[2].empty()) {
-      std::vector<double> others;
-      for (std::size_t i = 0; i < per_j[1].size() && i < per_j[3].size(); ++i) others.push_back(std::min(per_j[1][i], per_j[3][i]));
+    if (!per_j[2].empty())
       md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
          << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
-      std::ostringstream ours;
-      ours << "smallest in " << smallest << " of " << seeds_n << " seeds; median ratio " << median(per_j[2]) / median(others);
-      verdict("KL(t1‖t3) ≈ 0: the smallest of the three in every seed, median ≤ 0.1 × the others'",
-              seeds_n > 0 && smallest == seeds_n && median(per_j[2]) <= 0.1 * median(others), ours.str());
-    }
   }
 
   if (name() == "two-goal") {
-    const auto ie = reports::readCsv(dir / "inference_error.csv");
     for (const char* column : {"abs_error_scaled", "abs_error"}) {
       const bool scaled = std::string(column) == "abs_error_scaled";
-      const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column(column);
-      std::map<std::string, std::map<std::string, std::pair<double, int>>> acc;
-      for (const auto& r : ie.rows) {
-        auto& a = acc[r[cv]][r[cs]];
-        a.first += num(r[ce]);
-        a.second += 1;
-      }
       std::map<std::string, std::map<std::string, double>> per_seed;
       for (const auto& v : c.variants) {
+        per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
         std::vector<double> x;
         std::ostringstream list;
-        for (const auto& [s, a] : acc[v]) {
-          x.push_back(a.first / a.second);
-          per_seed[v][s] = x.back();
-          list << (x.size() > 1 ? ", " : "") << x.back();
+        for (const auto& [s, e] : per_seed[v]) {
+          x.push_back(e);
+          list << (x.size() > 1 ? ", " : "") << e;
         }
         const auto a = analysis::aggregate(x);
         md << "| mean inference error " << (scaled ? "\\|E_q[z\\|a,s^H] − z\\| / σ_t" : "\\|E_q[z\\|a,s^H] − z\\| (raw units)")
-           << " over steps and rollouts | " << v << " | " << (v == "regularized" ? "lower" : "higher (constant residual)")
-           << " | " << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
+           << " over steps and rollouts | " << v << " | " << paperValue(name(), v, "higher (constant residual)") << " | "
+           << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
       }
       // paired by seed: regularized − unregularized
       if (per_seed.count("regularized") && per_seed.count("unregularized")) {
@@ -469,16 +377,19 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
         md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
            << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
            << " | " << a.n << " |\n";
-        std::ostringstream ours;
-        ours << "lower in " << lower << " of " << d.size() << " seeds; paired difference " << fmtCi(a);
-        verdict(std::string("lower inference error with the regularizer, ") + (scaled ? "in units of σ_t" : "raw units") +
-                    " (≥ 80 % of seeds, paired 95 % CI below 0)",
-                !d.empty() && 5 * lower >= 4 * int(d.size()) && a.n >= 2 && a.ci95_high < 0, ours.str());
       }
     }
   }
+  // The paper's claims (experiments/claims.h), each judged by its pass rule
+  std::vector<std::string> verdicts;
+  for (const Claim* claim : claimsOf(name())) {
+    const Evidence e = claim->judge(dir, *claim);
+    if (!e.available) continue;
+    verdicts.push_back("- " + claim->claim + ", pass rule: " + claim->rule + ": **" +
+                       (e.reproduced ? "reproduced" : "not reproduced") + "** (" + e.text + ")");
+  }
   if (!verdicts.empty()) {
-    md << "\nThe paper's claims, judged by the pass rules of experiments/RESULTS.md (\"Making the embedding learn\"):\n\n";
+    md << "\nThe paper's claims, judged by their pass rules (experiments/claims.cpp):\n\n";
     for (const auto& v : verdicts) md << v << "\n";
   }
   md << "\nDefinitions: analysis/goal_coverage.h (coverage), analysis/inference_error.h (inference error),\n"
@@ -493,7 +404,10 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   for (const auto& g : layout.goals)
     goals << "set object " << obj++ << " circle at " << g.x << "," << g.y << " size " << c.env.goal_radius
           << " fc rgb '#c8e6c9' fs solid 0.6 noborder behind\n";
-  const int xcol = 5 + c.learner.embedding.z_size + 2, ycol = xcol + 1;
+  // gnuplot addresses columns by number: `$N` of a column looked up by name in the schema
+  const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
+  auto col = [&](const std::string& file, const std::string& column) { return "$" + std::to_string(csvColumn(schema, file, column)); };
+  const std::string T = "trajectories.csv", R = "returns.csv", K = "kl.csv", E = "inference_error.csv";
   for (const auto& v : c.variants) {
     std::ostringstream g;
     // One line per rollout (a plot per rollout index, so consecutive rollouts are not joined).
@@ -504,8 +418,9 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       << "set title '" << name() << ", " << v << ": " << c.eval_rollouts
       << " rollouts per task with z ~ p(z|t), seed " << c.seeds.front() << "; green: goal regions'\n"
       << "set xlabel 'x (m)'\nset ylabel 'y (m)'\n"
-      << "plot for [r=0:" << rollouts - 1 << "] 'trajectories.csv' skip 1 using (strcol(2) eq '" << v << "' && $3 == "
-      << c.seeds.front() << " && $5 == r ? $" << xcol << " : 1/0):" << ycol << " with lines lc r+1 lw 1\n";
+      << "plot for [r=0:" << rollouts - 1 << "] '" << T << "' skip 1 using (strcol(" << csvColumn(schema, T, "variant")
+      << ") eq '" << v << "' && " << col(T, "seed") << " == " << c.seeds.front() << " && " << col(T, "rollout")
+      << " == r ? " << col(T, "x") << " : 1/0):" << csvColumn(schema, T, "y") << " with lines lc r+1 lw 1\n";
     for (const auto& f : reports::renderFigure(dir, "trajectories_" + v, g.str())) written.push_back(f);
   }
   {
@@ -513,8 +428,9 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "set key top left\nset termoption noenhanced\nset title '" << name() << ": evaluation return (mean over seeds and tasks)'\n"
       << "set xlabel 'environment steps'\nset ylabel 'return'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
-      g << (i ? ", " : "") << "'returns.csv' skip 1 using 4:(strcol(2) eq '" << c.variants[i] << "' ? $6 : 1/0) smooth unique with linespoints title '"
-        << c.variants[i] << "'";
+      g << (i ? ", " : "") << "'" << R << "' skip 1 using " << csvColumn(schema, R, "env_steps") << ":(strcol("
+        << csvColumn(schema, R, "variant") << ") eq '" << c.variants[i] << "' ? " << col(R, "return_mean")
+        << " : 1/0) smooth unique with linespoints title '" << c.variants[i] << "'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "returns", g.str())) written.push_back(f);
   }
@@ -524,8 +440,9 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "set key top right\nset termoption noenhanced\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
       << "set xlabel 'learner updates'\nset ylabel 'KL'\nplot ";
     for (int j = 1; j < 4; ++j)
-      g << (j > 1 ? ", " : "") << "'kl.csv' skip 1 using 4:($5 == 0 && $6 == " << j << " ? $7 + 1e-6 : 1/0) smooth unique with lines lw 2 title 'KL(t1||t"
-        << j + 1 << ")'";
+      g << (j > 1 ? ", " : "") << "'" << K << "' skip 1 using " << csvColumn(schema, K, "update") << ":(" << col(K, "task_i")
+        << " == 0 && " << col(K, "task_j") << " == " << j << " ? " << col(K, "kl")
+        << " + 1e-6 : 1/0) smooth unique with lines lw 2 title 'KL(t1||t" << j + 1 << ")'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "kl", g.str())) written.push_back(f);
   }
@@ -534,8 +451,9 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "set key top right\nset termoption noenhanced\nset title 'inference error along an episode (mean over rollouts and seeds)'\n"
       << "set xlabel 'step'\nset ylabel '|E_q[z|a,s^H] - z|'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
-      g << (i ? ", " : "") << "'inference_error.csv' skip 1 using 6:(strcol(2) eq '" << c.variants[i] << "' ? $7 : 1/0) smooth unique with lines lw 2 title '"
-        << c.variants[i] << "'";
+      g << (i ? ", " : "") << "'" << E << "' skip 1 using " << csvColumn(schema, E, "step") << ":(strcol("
+        << csvColumn(schema, E, "variant") << ") eq '" << c.variants[i] << "' ? " << col(E, "abs_error")
+        << " : 1/0) smooth unique with lines lw 2 title '" << c.variants[i] << "'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "inference_error", g.str())) written.push_back(f);
   }

@@ -10,7 +10,7 @@
 #include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
 #include "analysis/aggregate.h"
-#include "experiments/resume.h"
+#include "experiments/unit_runner.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 #include "reports/figures.h"
@@ -42,7 +42,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     return "section 5 on the point mass: pre-train on four directions, transfer to a diagonal goal and a goal sequence";
   }
 
-  // Units (experiments/resume.h), per seed: "pretrain-<variant>-seed<s>" for each pre-training variant,
+  // Units (experiments/unit_runner.h), per seed: "pretrain-<variant>-seed<s>" for each pre-training variant,
   // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>", whose
   // state is only its rows once finished (an unfinished transfer is rerun from its start). Up to ctx.jobs
   // units at once: every pre-training, then every transfer.
@@ -51,9 +51,6 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     std::set<std::string> variants;
     for (const auto& m : c.methods)
       if (!pretrainVariant(m).empty()) variants.insert(pretrainVariant(m));
-    const std::int64_t total =
-        std::int64_t(ctx.seeds.size()) * (std::int64_t(variants.size()) * c.pretrain_steps +
-                                          std::int64_t(c.tasks.size() * c.methods.size()) * c.transfer.env_steps);
     std::vector<std::string> zh = {"study", "task", "method", "seed", "step"};
     for (int k = 0; k < 4; ++k) zh.push_back("z" + std::to_string(k));  // z (d ≤ 4) or task vector (T = 4)
     for (const char* h : {"x", "y", "reward"}) zh.push_back(h);
@@ -63,125 +60,91 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
                               {"pretrain.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean"}},
                               {"z_trace.csv", zh},
                               {"nlopt_search.csv", nh}};
-    RunUnits units(ctx.dir, ctx.resume, resolvedConfig());
+    // The units in their fixed order (the order of the CSV rows): per seed its pre-trainings, then its
+    // transfers. They run in two phases, each up to --jobs units at once: every pre-training, then every
+    // transfer (so a transfer starts after its seed's pre-trainings are done).
+    struct Job {
+      std::string variant, task, method;  // a pre-training has a variant, a transfer a task and method
+    };
+    std::vector<UnitSpec> specs;
+    std::vector<Job> jobs;
+    std::vector<std::size_t> pretrainings, transfers;
+    for (int seed : ctx.seeds) {
+      const std::string s = "-seed" + std::to_string(seed);
+      for (const auto& variant : variants) {
+        pretrainings.push_back(specs.size());
+        specs.push_back({"pretrain-" + variant + s, seed, c.pretrain_steps});
+        jobs.push_back({variant, "", ""});
+      }
+      for (const auto& task : c.tasks)
+        for (const auto& method : c.methods) {
+          transfers.push_back(specs.size());
+          specs.push_back({"transfer-" + task + "-" + method + s, seed, c.transfer.env_steps});
+          jobs.push_back({"", task, method});
+        }
+    }
+    UnitRunner runner(ctx, name(), schema, resolvedConfig(), specs);
     auto checkpointPath = [&](const std::string& variant, int seed) {
       return ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
     };
     // A finished pre-training's learner comes from its checkpoints/ file: read them all before running
-    // anything, so that a corrupt one is refused (exit 2) before any work. The others fill their slots here
-    // as their pre-training finishes.
+    // anything, so that a corrupt one is refused (exit 2) before any work. The others fill their slots (made
+    // here) as their pre-training finishes.
     std::map<std::pair<std::string, int>, std::unique_ptr<agent::SkillLearner>> finished;
-    for (int seed : ctx.seeds)
-      for (const auto& variant : variants)
-        if (units.isDone("pretrain-" + variant + "-seed" + std::to_string(seed))) try {
-            finished[{variant, seed}] = agent::loadSkillLearner(checkpointPath(variant, seed));
-          } catch (const agent::CheckpointError& e) {
-            throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: delete it and units/pretrain-" +
-                              variant + "-seed" + std::to_string(seed) + ".ckpt to rerun that pre-training, or rerun the study with --force");
-          }
-
-    // The units in their fixed order (the order of the CSV rows): per seed its pre-trainings, then its
-    // transfers. They run in two phases, each up to --jobs units at once: every pre-training, then every
-    // transfer (so a transfer starts after its seed's pre-trainings are done).
-    struct Unit {
-      std::string name, variant, task, method;  // a pre-training has a variant, a transfer a task and method
-      int seed;
-    };
-    std::vector<Unit> list;
-    for (int seed : ctx.seeds) {
-      for (const auto& variant : variants)
-        list.push_back({"pretrain-" + variant + "-seed" + std::to_string(seed), variant, "", "", seed});
-      for (const auto& task : c.tasks)
-        for (const auto& method : c.methods)
-          list.push_back({"transfer-" + task + "-" + method + "-seed" + std::to_string(seed), "", task, method, seed});
+    for (std::size_t u : pretrainings) {
+      const auto key = std::make_pair(jobs[u].variant, specs[u].seed);
+      const auto path = checkpointPath(key.first, key.second);
+      ctx.outputs.push_back("checkpoints/" + path.filename().string());
+      finished[key] = nullptr;
+      if (runner.isDone(u)) try {
+          finished[key] = agent::loadSkillLearner(path);
+        } catch (const agent::CheckpointError& e) {
+          throw ConfigError(std::string("--resume: ") + e.what() + "; the file is left as it is: delete it and units/" +
+                            specs[u].name + ".ckpt to rerun that pre-training, or rerun the study with --force");
+        }
     }
-    RunProgress progress(name(), total, ctx.quiet, *ctx.log);
-    std::vector<UnitRows> rows(list.size(), UnitRows(schema));
-    std::vector<std::size_t> pretrain_todo, transfer_todo;
-    for (std::size_t u = 0; u < list.size(); ++u) {
-      const Unit& unit = list[u];
-      const bool pre = !unit.variant.empty();
-      const agent::Checkpoint* saved = units.find(unit.name);
-      if (pre) {
-        ctx.outputs.push_back("checkpoints/" + checkpointPath(unit.variant, unit.seed).filename().string());
-        finished.emplace(std::make_pair(unit.variant, unit.seed), nullptr);  // the slot its unit fills
-      }
-      if (units.isDone(unit.name)) {
-        rows[u].load(*saved);
-        progress.skip(u, pre ? c.pretrain_steps : c.transfer.env_steps);
-        continue;
-      }
-      if (pre && saved) {  // a restored pre-training (an unfinished transfer reruns from its start)
-        rows[u].load(*saved);
-        progress.skip(u, saved->has("study/env_steps") ? saved->getInt("study/env_steps") : saved->getInt("study/pretrain_target"));
-      }
-      (pre ? pretrain_todo : transfer_todo).push_back(u);
-    }
-
     std::filesystem::create_directories(ctx.dir / "checkpoints");
+
     // Pre-training on four-directions, one learner per variant the methods need and seed.
     dynamics::PointMassConfig pre_env_config = c.env;
     pre_env_config.task_set = "four-directions";
-    runUnitsInParallel(ctx.jobs, pretrain_todo.size(), [&](std::size_t k) {
-      const std::size_t u = pretrain_todo[k];
-      const std::string& unit = list[u].name;
-      const std::string& variant = list[u].variant;
-      const int seed = list[u].seed;
-      const auto path = checkpointPath(variant, seed);
-      UnitRows& out = rows[u];
-      const agent::Checkpoint* saved = units.find(unit);
-      dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
-      agent::LearnerConfig lc = c.pretrain;
-      lc.variant = variant;
-      if (ctx.threads > 1) {  // --threads N: N actor threads (not bit-identical per seed)
-        lc.trainer.deterministic = false;
-        lc.actor.threads = ctx.threads;
-      }
-      agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
-      // train() in chunks of checkpoint_period steps learns exactly as one call (agent/learner_checkpoint.h).
-      std::int64_t target = std::min<std::int64_t>(c.checkpoint_period, c.pretrain_steps);
-      if (saved) {
-        agent::restoreTrainer(trainer, *saved);
-        target = std::min<std::int64_t>(saved->getInt("study/pretrain_target") + c.checkpoint_period, c.pretrain_steps);
-      }
-      for (;; target = std::min<std::int64_t>(target + c.checkpoint_period, c.pretrain_steps)) {
-        trainer.train(env, target, {}, [&](std::int64_t s, std::int64_t) { progress.set(u, s); });
-        if (target >= c.pretrain_steps) break;
-        agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
-        ck.putInt("study/pretrain_target", target);
-        ck.putInt("study/env_steps", trainer.envSteps());
-        units.save(unit, std::move(ck), out, false);
-      }
-      Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
-      for (int task = 0; task < env.spec().task_count; ++task) {
-        double r = 0;
-        for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
-        out.row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
-      }
-      agent::saveTrainerCheckpoint(trainer, path, false);
-      finished.at({variant, seed}) = agent::loadSkillLearner(path);  // its own slot, made above
-      units.save(unit, agent::Checkpoint{}, out, true);
-      progress.set(u, c.pretrain_steps);
-    });
+    runner.run(
+        [&](Unit& unit) {
+          const std::string& variant = jobs[unit.index()].variant;
+          const int seed = unit.seed();
+          dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
+          agent::LearnerConfig lc = c.pretrain;
+          lc.variant = variant;
+          agent::Trainer trainer(env.spec(), unit.learnerConfig(lc), static_cast<std::uint64_t>(seed));
+          Rng eval_rng(static_cast<std::uint64_t>(seed) * 104729u + 1);
+          trainInChunks(unit, trainer, env, eval_rng, {c.pretrain_steps, c.checkpoint_period, {}, {}});
+          for (int task = 0; task < env.spec().task_count; ++task) {
+            double r = 0;
+            for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
+            unit.rows().row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
+          }
+          const auto path = checkpointPath(variant, seed);
+          agent::saveTrainerCheckpoint(trainer, path, false);
+          finished.at({variant, seed}) = agent::loadSkillLearner(path);  // its own slot, made above
+        },
+        pretrainings);
     // Transfer. The pre-trained learners are only read (TransferRun copies the one it needs). NLopt's random
     // generator is global to the library (agent/embedding_search.h), so nlopt-search units run one at a time.
     std::mutex nlopt_mutex;
-    runUnitsInParallel(ctx.jobs, transfer_todo.size(), [&](std::size_t k) {
-      const std::size_t u = transfer_todo[k];
-      const Unit& unit = list[u];
-      dynamics::PointMassConfig env_config = c.env;
-      env_config.task_set = unit.task;
-      const dynamics::PointMass new_task(env_config);
-      const std::string variant = pretrainVariant(unit.method);
-      const agent::SkillLearner* pretrained = variant.empty() ? nullptr : finished.at({variant, unit.seed}).get();
-      std::unique_lock<std::mutex> lock(nlopt_mutex, std::defer_lock);
-      if (unit.method == "nlopt-search") lock.lock();
-      transferUnit(unit.task, unit.method, unit.seed, new_task, pretrained, rows[u], progress, u);
-      if (lock.owns_lock()) lock.unlock();
-      units.save(unit.name, agent::Checkpoint{}, rows[u], true);
-      progress.set(u, c.transfer.env_steps);
-    });
-    writeUnitCsvs(ctx.dir, schema, rows, ctx.outputs);
+    runner.run(
+        [&](Unit& unit) {
+          const Job& job = jobs[unit.index()];
+          dynamics::PointMassConfig env_config = c.env;
+          env_config.task_set = job.task;
+          const dynamics::PointMass new_task(env_config);
+          const std::string variant = pretrainVariant(job.method);
+          const agent::SkillLearner* pretrained = variant.empty() ? nullptr : finished.at({variant, unit.seed()}).get();
+          std::unique_lock<std::mutex> lock(nlopt_mutex, std::defer_lock);
+          if (job.method == "nlopt-search") lock.lock();
+          transferUnit(job.task, job.method, new_task, pretrained, unit);
+        },
+        transfers);
+    runner.writeCsvs();
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 
@@ -207,8 +170,10 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
        << "best-so-far return on the search seeds against the low-level steps the search used; its final value is\n"
        << "the winner's return on fresh seeds.\n\n"
        << "| task | method | final return (95 % CI) | steps to reach | reached | n |\n|---|---|---|---|---|---|\n";
+    const std::string A = "transfer_aggregate.csv";
+    const CsvSchema aggregate_schema = {{A, {"task", "method", "env_steps", "n", "mean", "ci_low", "ci_high"}}};
     std::ostringstream agg;
-    agg << "task,method,env_steps,n,mean,ci_low,ci_high\n";
+    agg << reports::csvLine(std::vector<reports::CsvValue>(aggregate_schema[0].second.begin(), aggregate_schema[0].second.end()));
     char buf[512];
     for (const auto& task : c.tasks)
       for (const auto& method : c.methods) {
@@ -246,12 +211,14 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
       g << "set termoption noenhanced\nset key bottom right\nset title 'pointmass-transfer, " << task
         << ": return (mean and 95 % CI over seeds)'\nset xlabel 'low-level environment steps'\nset ylabel 'return'\nplot ";
       int i = 0;
+      // columns by name (csvColumn), as gnuplot's $N
+      auto col = [&](const char* column) { return std::to_string(csvColumn(aggregate_schema, A, column)); };
       for (const auto& method : c.methods) {
-        const std::string sel = "(strcol(1) eq '" + task + "' && strcol(2) eq '" + method + "' ? ";
-        g << (i ? ", " : "") << "'transfer_aggregate.csv' skip 1 using 3:" << sel << "$6 : 1/0):" << sel
-          << "$7 : 1/0) with filledcurves lc " << i + 1 << " fs transparent solid 0.2 notitle, "
-          << "'transfer_aggregate.csv' skip 1 using 3:" << sel << "$5 : 1/0) with linespoints lc " << i + 1 << " title '"
-          << method << "'";
+        const std::string sel = "(strcol(" + col("task") + ") eq '" + task + "' && strcol(" + col("method") + ") eq '" + method + "' ? ";
+        const std::string x = "'" + A + "' skip 1 using " + col("env_steps") + ":";
+        g << (i ? ", " : "") << x << sel << "$" << col("ci_low") << " : 1/0):" << sel << "$" << col("ci_high")
+          << " : 1/0) with filledcurves lc " << i + 1 << " fs transparent solid 0.2 notitle, " << x << sel << "$"
+          << col("mean") << " : 1/0) with linespoints lc " << i + 1 << " title '" << method << "'";
         ++i;
       }
       g << "\n";
@@ -262,10 +229,12 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
 
  private:
   // One transfer run from its start: its learning curve, search result and trace into `out`.
-  // `pretrained`: the learner of the method's pre-training variant (nullptr for flat); `unit`: for progress.
-  void transferUnit(const std::string& task, const std::string& method, int seed, const dynamics::PointMass& new_task,
-                    const agent::SkillLearner* pretrained, UnitRows& out, RunProgress& progress, std::size_t unit) const {
+  // `pretrained`: the learner of the method's pre-training variant (nullptr for flat).
+  void transferUnit(const std::string& task, const std::string& method, const dynamics::PointMass& new_task,
+                    const agent::SkillLearner* pretrained, Unit& unit) const {
     const auto& c = config_;
+    const int seed = unit.seed();
+    UnitRows& out = unit.rows();
     agent::TransferConfig tc = c.transfer;
     tc.method = method;
     std::unique_ptr<agent::TransferRun> run;
@@ -275,7 +244,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         [&](const agent::TransferCurvePoint& p) {
           out.row("transfer.csv", {name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
         },
-        [&](std::int64_t s, std::int64_t) { progress.set(unit, std::min<std::int64_t>(s, tc.env_steps)); });
+        [&](std::int64_t s, std::int64_t) { unit.progress(std::min<std::int64_t>(s, tc.env_steps)); });
     if (result.search) {
       std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
                                             (long long)result.search->episodes, result.search->search_return,

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "experiments/config_io.h"
+#include "reports/run_directory.h"
 
 namespace skillspace::experiments {
 
@@ -18,15 +19,17 @@ struct RunContext {
   std::filesystem::path dir;  // the run directory (exists, empty of earlier runs or --force)
   std::vector<int> seeds;
   int threads = 1;
-  // --jobs N (resolved, ≥ 1): units run at once (experiments/resume.h, runUnitsInParallel); with
+  // --jobs N (resolved, ≥ 1): units run at once (experiments/unit_runner.h, UnitRunner); with
   // threads > 1 each unit has its own `threads` actor threads, so the run uses up to jobs × threads.
   int jobs = 1;
   bool quiet = false;
-  // --resume: continue the run from its units/ checkpoints (experiments/resume.h); false: a fresh run.
+  // --resume: continue the run from its units/ checkpoints (experiments/unit_runner.h); false: a fresh run.
   bool resume = false;
   std::ostream* log = nullptr;         // where progress and notes go (stderr at the CLI); units write to it
                                        // only through RunProgress (thread-safe)
   std::vector<std::string> outputs;    // files written, relative to dir (for the manifest)
+  // The run's manifest (experiments/unit_runner.h, runInDirectory): the provenance a sub-run copies.
+  const reports::RunManifest* manifest = nullptr;
 };
 
 class Study {

@@ -35,6 +35,7 @@ std::string toJson(const RunManifest& m) {
   j["command_line"] = m.command_line;
   j["seeds"] = m.seeds;
   j["threads"] = m.threads;
+  j["jobs"] = m.jobs;
   j["cpu_model"] = m.cpu_model;
   j["hostname"] = m.hostname;
   j["start_time"] = m.start_time;
@@ -42,6 +43,7 @@ std::string toJson(const RunManifest& m) {
   j["status"] = m.status;
   j["wall_seconds"] = m.wall_seconds;
   j["outputs"] = m.outputs;
+  if (!m.resumed.empty()) j["resumed"] = m.resumed;
   return j.dump(2) + "\n";
 }
 
@@ -60,6 +62,7 @@ RunManifest manifestFromJson(const std::string& text, const std::string& source)
     m.command_line = j.value("command_line", "");
     m.seeds = j.value("seeds", std::vector<int>{});
     m.threads = j.value("threads", 1);
+    m.jobs = j.value("jobs", 1);
     m.cpu_model = j.value("cpu_model", "");
     m.hostname = j.value("hostname", "");
     m.start_time = j.value("start_time", "");
@@ -67,6 +70,7 @@ RunManifest manifestFromJson(const std::string& text, const std::string& source)
     m.status = j.value("status", "");
     m.wall_seconds = j.value("wall_seconds", 0.0);
     m.outputs = j.value("outputs", std::vector<std::string>{});
+    m.resumed = j.value("resumed", std::vector<std::string>{});
   } catch (const std::exception& e) {
     throw std::runtime_error(source + ": unexpected manifest content (" + e.what() + ")");
   }

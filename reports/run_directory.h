@@ -25,6 +25,7 @@ struct RunManifest {
   std::string command_line;
   std::vector<int> seeds;
   int threads = 1;
+  int jobs = 1;  // --jobs, resolved, of the last process that ran it (absent in the file: 1)
   std::string cpu_model;
   std::string hostname;
   std::string start_time;  // ISO 8601, UTC
@@ -32,6 +33,7 @@ struct RunManifest {
   std::string status;      // "running" | "success" | "failed: <message>"
   double wall_seconds = 0;
   std::vector<std::string> outputs;  // files the run wrote, relative to the run directory
+  std::vector<std::string> resumed;  // ISO 8601 UTC, one per `skillspace run --resume` (absent when none)
 };
 
 std::string toJson(const RunManifest& m);

@@ -1,5 +1,5 @@
 // The `skillspace` executable end to end: exit codes, messages, run directory contents; `run --resume`
-// (experiments/resume.h: a run stopped after N unit checkpoints by the testing hook
+// (experiments/unit_runner.h: a run stopped after N unit checkpoints by the testing hook
 // SKILLSPACE_STOP_AFTER_CHECKPOINTS, exit code 3, as if killed, and resumed writes the same CSV bytes as a
 // straight run); `report` over batch outputs (experiments/aggregate_runs.h: OUT/seed-<s>/ runs aggregated
 // into OUT, a sweep's OUT/<combination>/seed-<s>/ runs into OUT/sweep.md); `run --jobs N` (units in worker
@@ -418,6 +418,34 @@ TEST(Resume, TheDidacticSuiteKeepsAFinishedStudyAndContinuesAnUnfinishedOne) {
   EXPECT_NE(summary.find("## two-goal"), std::string::npos);
   fs::remove_all(suite);
   fs::remove_all(straight);
+}
+
+// A study of the suite runs under the suite's provenance (experiments/unit_runner.h, runInDirectory), and
+// one that fails says so in its own manifest as well as in the suite's.
+TEST(Resume, ASuiteStudyCarriesTheSuiteProvenanceAndAFailedOneSaysFailed) {
+  const fs::path suite = tempDir("suite_failed");
+  fs::create_directories(suite);
+  skillspace::reports::writeFileAtomic(suite / "config.toml", "study = \"didactic\"\nseeds = [0]\nstudies = [\"two-goal\"]\n");
+  skillspace::reports::writeFileAtomic(
+      suite / "manifest.json",
+      "{\"study\": \"didactic\", \"seeds\": [0], \"threads\": 1, \"status\": \"running\", \"git_revision\": \"rev-of-suite\", "
+      "\"hostname\": \"host-of-suite\", \"cpu_model\": \"cpu-of-suite\", \"command_line\": \"skillspace run didactic\"}\n");
+  const std::string two_goal = "two-goal --seeds 0" + kMultigoalBudget;
+  ASSERT_EQ(runSkillspace("run " + two_goal + " --out " + (suite / "two-goal").string(), stopAfter(1)).code, 3);
+  // returns.csv cannot be written where a non-empty directory of that name stands: the study fails at its end
+  fs::create_directories(suite / "two-goal" / "returns.csv" / "blocker");
+  const Result r = runSkillspace("run --resume " + suite.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  const auto sub = nlohmann::json::parse(readFile(suite / "two-goal" / "manifest.json"));
+  EXPECT_EQ(sub.at("status").get<std::string>().rfind("failed: ", 0), 0u) << sub.dump();
+  EXPECT_EQ(sub.at("git_revision"), "rev-of-suite");
+  EXPECT_EQ(sub.at("hostname"), "host-of-suite");
+  EXPECT_EQ(sub.at("cpu_model"), "cpu-of-suite");
+  EXPECT_NE(sub.at("command_line").get<std::string>().find("skillspace run didactic"), std::string::npos) << sub.dump();
+  EXPECT_EQ(sub.at("resumed").size(), 1u);
+  const auto top = nlohmann::json::parse(readFile(suite / "manifest.json"));
+  EXPECT_EQ(top.at("status").get<std::string>().rfind("failed: ", 0), 0u) << top.dump();
+  fs::remove_all(suite);
 }
 
 TEST(Resume, ACorruptCheckpointIsRefusedNamingTheFileAndLeftUntouched) {

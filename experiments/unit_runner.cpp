@@ -1,14 +1,16 @@
-#include "experiments/resume.h"
+#include "experiments/unit_runner.h"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <exception>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <thread>
 
 #include "experiments/config_io.h"
+#include "agent/learner_checkpoint.h"
 #include "reports/atomic_file.h"
 
 namespace skillspace::experiments {
@@ -30,6 +32,16 @@ void countCheckpointForStopHook() {
 const std::string kRowsPrefix = "study/rows/";
 
 }  // namespace
+
+int csvColumn(const CsvSchema& schema, const std::string& file, const std::string& column) {
+  for (const auto& [name, header] : schema)
+    if (name == file) {
+      const auto it = std::find(header.begin(), header.end(), column);
+      if (it == header.end()) throw std::logic_error("csvColumn: " + file + " has no column " + column);
+      return static_cast<int>(it - header.begin()) + 1;
+    }
+  throw std::logic_error("csvColumn: " + file + " is not a file of the schema");
+}
 
 void UnitRows::row(const std::string& file, const std::vector<reports::CsvValue>& values) {
   for (const auto& [name, header] : *schema_)
@@ -185,31 +197,126 @@ void checkUnitCheckpoints(const fs::path& run_dir) {
   }
 }
 
-ResumableManifest readResumableManifest(const fs::path& dir) {
+// --- the runner --------------------------------------------------------------------------------------
+
+const UnitSpec& Unit::spec() const { return runner_.units_[index_]; }
+UnitRows& Unit::rows() { return runner_.rows_[index_]; }
+const agent::Checkpoint* Unit::saved() const { return runner_.saved(index_); }
+void Unit::progress(std::int64_t done) { runner_.progress_.set(index_, done); }
+void Unit::checkpoint(agent::Checkpoint ck) { runner_.store_.save(name(), std::move(ck), rows(), false); }
+
+agent::LearnerConfig Unit::learnerConfig(agent::LearnerConfig c) const {
+  if (runner_.ctx_.threads > 1) {
+    c.trainer.deterministic = false;
+    c.actor.threads = runner_.ctx_.threads;
+  }
+  return c;
+}
+
+namespace {
+// The environment steps an unfinished unit's Trainer had when it was saved (older files: its boundary).
+std::int64_t savedSteps(const agent::Checkpoint& ck) {
+  for (const char* key : {"study/env_steps", "study/target", "study/eval_target", "study/pretrain_target"})
+    if (ck.has(key)) return ck.getInt(key);
+  return 0;
+}
+std::int64_t savedTarget(const agent::Checkpoint& ck) {
+  for (const char* key : {"study/target", "study/eval_target", "study/pretrain_target"})
+    if (ck.has(key)) return ck.getInt(key);
+  throw ConfigError("--resume: a unit checkpoint holds a Trainer but no boundary (study/target); delete it to rerun its unit");
+}
+}  // namespace
+
+UnitRunner::UnitRunner(RunContext& ctx, std::string label, CsvSchema schema, std::string resolved_config,
+                       std::vector<UnitSpec> units)
+    : ctx_(ctx),
+      schema_(std::move(schema)),
+      units_(std::move(units)),
+      store_(ctx.dir, ctx.resume, std::move(resolved_config)),
+      progress_(std::move(label),
+                [&] {
+                  std::int64_t total = 0;
+                  for (const auto& u : units_) total += u.work;
+                  return total;
+                }(),
+                ctx.quiet, *ctx.log),
+      rows_(units_.size(), UnitRows(schema_)) {
+  for (std::size_t u = 0; u < units_.size(); ++u) {
+    const agent::Checkpoint* ck = saved(u);
+    if (!ck) continue;
+    rows_[u].load(*ck);
+    progress_.skip(u, isDone(u) ? units_[u].work : savedSteps(*ck));
+  }
+}
+
+void UnitRunner::run(const std::function<void(Unit&)>& work, const std::vector<std::size_t>& which) {
+  std::vector<std::size_t> todo;
+  for (std::size_t u = 0; u < units_.size(); ++u)
+    if (!isDone(u) && (which.empty() || std::find(which.begin(), which.end(), u) != which.end())) todo.push_back(u);
+  runUnitsInParallel(ctx_.jobs, todo.size(), [&](std::size_t k) {
+    Unit unit(*this, todo[k]);
+    work(unit);
+    store_.save(unit.name(), agent::Checkpoint{}, unit.rows(), true);
+    progress_.set(unit.index(), units_[unit.index()].work);
+  });
+}
+
+void UnitRunner::writeCsvs() { writeUnitCsvs(ctx_.dir, schema_, rows_, ctx_.outputs); }
+
+void trainInChunks(Unit& unit, agent::Trainer& trainer, const dynamics::Environment& env, Rng& eval_rng,
+                   const TrainingLoop& loop) {
+  std::int64_t target = std::min(loop.period, loop.total);
+  if (const agent::Checkpoint* saved = unit.saved()) {
+    agent::restoreTrainer(trainer, *saved);
+    if (saved->has("study/eval_rng")) saved->getRng("study/eval_rng", eval_rng);
+    target = std::min(savedTarget(*saved) + loop.period, loop.total);
+  }
+  for (;; target = std::min(target + loop.period, loop.total)) {
+    trainer.train(env, target, loop.on_metrics, [&](std::int64_t steps, std::int64_t) { unit.progress(steps); });
+    if (loop.at_boundary) loop.at_boundary(trainer.envSteps());
+    if (target >= loop.total) break;
+    agent::Checkpoint ck = agent::makeTrainerCheckpoint(trainer, /*with_replay=*/true);
+    ck.putRng("study/eval_rng", eval_rng);
+    ck.putInt("study/target", target);
+    ck.putInt("study/env_steps", trainer.envSteps());
+    unit.checkpoint(std::move(ck));
+  }
+}
+
+// --- the run lifecycle ------------------------------------------------------------------------------
+
+reports::RunManifest readRunManifest(const fs::path& dir) {
   const fs::path path = dir / "manifest.json";
-  ResumableManifest m;
   try {
-    const std::string text = reports::readFile(path);
-    m.manifest = reports::manifestFromJson(text, path.string());
-    const auto j = nlohmann::json::parse(text);
-    m.resumed = j.value("resumed", std::vector<std::string>{});
-    m.jobs = j.value("jobs", 1);
+    return reports::manifestFromJson(reports::readFile(path), path.string());
   } catch (const std::exception& e) {
     throw ConfigError(std::string(e.what()) + "; " + dir.string() + " holds no readable run manifest");
   }
-  return m;
 }
 
-void writeResumableManifest(const fs::path& dir, const ResumableManifest& m) {
-  const auto base = nlohmann::ordered_json::parse(reports::toJson(m.manifest));
-  nlohmann::ordered_json j;
-  for (const auto& [key, value] : base.items()) {
-    j[key] = value;
-    if (key == "threads") j["jobs"] = m.jobs;
+void runInDirectory(Study& study, const fs::path& dir, reports::RunManifest& m, RunContext ctx) {
+  m.status = "running";
+  m.end_time.clear();
+  reports::writeManifest(dir, m);
+  ctx.dir = dir;
+  ctx.manifest = &m;
+  ctx.outputs = {"config.toml", "manifest.json"};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto finish = [&](const std::string& status) {
+    m.end_time = reports::nowIso8601();
+    m.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    m.status = status;
+    m.outputs = ctx.outputs;
+    reports::writeManifest(dir, m);
+  };
+  try {
+    study.run(ctx);
+  } catch (const std::exception& e) {
+    finish(std::string("failed: ") + e.what());
+    throw;
   }
-  if (!j.contains("jobs")) j["jobs"] = m.jobs;
-  if (!m.resumed.empty()) j["resumed"] = m.resumed;
-  reports::writeFileAtomic(dir / "manifest.json", j.dump(2) + "\n");
+  finish("success");
+  RunUnits::remove(dir);
 }
 
 }  // namespace skillspace::experiments

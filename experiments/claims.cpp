@@ -1,0 +1,195 @@
+#include "experiments/claims.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "experiments/didactic.h"
+#include "reports/atomic_file.h"
+#include "reports/csv.h"
+
+namespace skillspace::experiments {
+
+namespace fs = std::filesystem;
+
+double median(std::vector<double> x) {
+  if (x.empty()) return NAN;
+  std::sort(x.begin(), x.end());
+  return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
+}
+
+std::string fmtCi(const analysis::Aggregate& a, int precision) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, a.mean, precision, a.ci95_low, precision, a.ci95_high);
+  return buf;
+}
+
+namespace {
+
+double num(const std::string& s) { return std::stod(s); }
+
+std::string join(const std::vector<double>& x) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < x.size(); ++i) s << (i ? ", " : "") << x[i];
+  return s.str();
+}
+
+std::vector<double> values(const std::map<std::string, double>& per_seed) {
+  std::vector<double> x;
+  for (const auto& [seed, v] : per_seed) x.push_back(v);
+  return x;
+}
+
+DidacticConfig readDidacticConfig(const fs::path& dir, const std::string& study) {
+  DidacticConfig c;
+  c.study = study;
+  try {
+    readConfig(parseToml(reports::readFile(dir / "config.toml"), (dir / "config.toml").string()), c);
+  } catch (const ConfigError& e) {
+    throw std::runtime_error(e.what());
+  }
+  return c;
+}
+
+// multigoal: the median over seeds of the goals covered reaches the target.
+Evidence judgeGoalsCovered(const fs::path& dir, const Claim& claim) {
+  const DidacticConfig c = readDidacticConfig(dir, claim.study);
+  Evidence e;
+  e.per_seed = values(goalsCoveredPerSeed(dir, claim.variant, c.coverage_min_fraction));
+  e.available = !e.per_seed.empty();
+  const double med = median(e.per_seed);
+  e.reproduced = e.available && med >= claim.target;
+  std::ostringstream text;
+  text << "median " << med << " goals; per seed " << join(e.per_seed);
+  e.text = text.str();
+  return e;
+}
+
+// duplicate-tasks: KL(t1‖t3) is the smallest of the three in every seed, and its median is at most
+// target × the median of min(KL(t1‖t2), KL(t1‖t4)).
+Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
+  const auto last = finalKlFromFirstTask(dir);
+  Evidence e;
+  int smallest = 0, seeds = 0;
+  std::vector<double> k13, others;
+  for (const auto& [seed, kl] : last) {
+    if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
+    ++seeds;
+    const double k3 = kl.at(2), other = std::min(kl.at(1), kl.at(3));
+    smallest += k3 < other;
+    k13.push_back(k3);
+    others.push_back(other);
+    e.per_seed.push_back(other > 0 ? k3 / other : NAN);
+  }
+  e.available = seeds > 0;
+  const double ratio = median(k13) / median(others);
+  e.reproduced = e.available && smallest == seeds && median(k13) <= claim.target * median(others);
+  std::ostringstream text;
+  text << "smallest in " << smallest << " of " << seeds << " seeds; median ratio " << ratio;
+  e.text = text.str();
+  return e;
+}
+
+// two-goal: regularized − unregularized inference error, paired by seed, is negative in at least a target
+// fraction of the seeds, with the paired 95 % CI below 0.
+Evidence judgeInferenceError(const fs::path& dir, const std::string& column) {
+  const auto reg = meanInferenceErrorPerSeed(dir, "regularized", column);
+  const auto unreg = meanInferenceErrorPerSeed(dir, "unregularized", column);
+  Evidence e;
+  int lower = 0;
+  for (const auto& [seed, v] : reg)
+    if (unreg.count(seed)) {
+      e.per_seed.push_back(v - unreg.at(seed));
+      lower += e.per_seed.back() < 0;
+    }
+  e.available = !e.per_seed.empty();
+  const auto a = analysis::aggregate(e.per_seed);
+  std::ostringstream text;
+  text << "lower in " << lower << " of " << e.per_seed.size() << " seeds; paired difference " << fmtCi(a);
+  e.text = text.str();
+  e.reproduced = e.available && a.n >= 2 && a.ci95_high < 0 && 5 * lower >= 4 * int(e.per_seed.size());
+  return e;
+}
+Evidence judgeInferenceErrorScaled(const fs::path& dir, const Claim&) { return judgeInferenceError(dir, "abs_error_scaled"); }
+Evidence judgeInferenceErrorRaw(const fs::path& dir, const Claim&) { return judgeInferenceError(dir, "abs_error"); }
+
+}  // namespace
+
+const std::vector<Claim>& paperClaims() {
+  static const std::vector<Claim> claims = {
+      {"multigoal", "bernoulli", "Bernoulli z covers 4 of 4 goals (Fig. 2 left)", "4 of 4",
+       "the median over seeds of the goals covered is ≥ 4", 4, judgeGoalsCovered},
+      {"multigoal", "gaussian", "Gaussian z covers 2 of 4 goals (Fig. 2 middle)", "2 of 4",
+       "the median over seeds of the goals covered is ≥ 2", 2, judgeGoalsCovered},
+      {"duplicate-tasks", "embedding", "KL(t1‖t3) ≈ 0 for the identical tasks 1 and 3 (Fig. 2 right)", "≈ 0 (identical tasks)",
+       "KL(t1‖t3) is the smallest of the three in every seed, and its median ≤ 0.1 × the median of min(KL(t1‖t2), KL(t1‖t4))",
+       0.1, judgeDuplicateKl},
+      {"two-goal", "regularized", "lower inference error with the regularizer, in units of σ_t (Fig. 5)", "lower",
+       "lower than unregularized in ≥ 80 % of seeds, paired 95 % CI of the difference below 0", 0.8,
+       judgeInferenceErrorScaled},
+      {"two-goal", "regularized", "lower inference error with the regularizer, raw units (Fig. 5)", "lower",
+       "lower than unregularized in ≥ 80 % of seeds, paired 95 % CI of the difference below 0", 0.8,
+       judgeInferenceErrorRaw},
+  };
+  return claims;
+}
+
+std::vector<const Claim*> claimsOf(const std::string& study) {
+  std::vector<const Claim*> r;
+  for (const auto& c : paperClaims())
+    if (c.study == study) r.push_back(&c);
+  return r;
+}
+
+std::string paperValue(const std::string& study, const std::string& variant, const std::string& fallback) {
+  for (const auto& c : paperClaims())
+    if (c.study == study && c.variant == variant) return c.paper;
+  return fallback;
+}
+
+std::map<std::string, double> goalsCoveredPerSeed(const fs::path& dir, const std::string& variant, double min_fraction) {
+  const auto cov = reports::readCsv(dir / "coverage.csv");
+  const auto cv = cov.column("variant"), cs = cov.column("seed"), cg = cov.column("goal"), cf = cov.column("fraction");
+  std::map<std::string, double> n;
+  for (const auto& r : cov.rows) {
+    if (r[cv] != variant) continue;
+    double& k = n[r[cs]];  // a seed with no covered goal still gets its 0
+    if (num(r[cg]) >= 0 && num(r[cf]) >= min_fraction) k += 1;
+  }
+  return n;
+}
+
+std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const fs::path& dir) {
+  const auto kl = reports::readCsv(dir / "kl.csv");
+  const auto cs = kl.column("seed"), cu = kl.column("update"), ci = kl.column("task_i"), cj = kl.column("task_j"),
+             ck = kl.column("kl");
+  std::map<std::string, std::pair<double, std::map<int, double>>> last;  // seed -> (update, j -> KL(t1‖tj))
+  for (const auto& r : kl.rows) {
+    if (num(r[ci]) != 0) continue;
+    auto& l = last[r[cs]];
+    if (num(r[cu]) > l.first) l = {num(r[cu]), {}};
+    if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
+  }
+  std::map<std::string, std::map<int, double>> out;
+  for (const auto& [seed, l] : last) out[seed] = l.second;
+  return out;
+}
+
+std::map<std::string, double> meanInferenceErrorPerSeed(const fs::path& dir, const std::string& variant,
+                                                        const std::string& column) {
+  const auto ie = reports::readCsv(dir / "inference_error.csv");
+  const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column(column);
+  std::map<std::string, std::pair<double, int>> acc;
+  for (const auto& r : ie.rows) {
+    if (r[cv] != variant) continue;
+    auto& a = acc[r[cs]];
+    a.first += num(r[ce]);
+    a.second += 1;
+  }
+  std::map<std::string, double> out;
+  for (const auto& [seed, a] : acc) out[seed] = a.first / a.second;
+  return out;
+}
+
+}  // namespace skillspace::experiments

@@ -1,0 +1,62 @@
+// The paper's claims as data: one row per claim, beside the metric that tests it. A row holds the claim, the
+// paper's value, the pass rule (in words and as code) and the metric function, which reads a run
+// directory's CSV files. A study's summary.md renders its rows (experiments/didactic.cpp), and the tables
+// of measured values in summary.md take the paper column from here, so a claim is stated once.
+//
+// To add a claim: one row in paperClaims() (experiments/claims.cpp) with its metric; nothing else.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "analysis/aggregate.h"
+
+namespace skillspace::experiments {
+
+// What a metric measured in one run directory: a value per seed (in seed order) and the statistic the pass
+// rule judges, with its text for summary.md.
+struct Evidence {
+  std::vector<double> per_seed;
+  bool available = false;  // false: the CSVs hold nothing to judge (e.g. the variant was not run)
+  bool reproduced = false;
+  std::string text;        // e.g. "median 3 goals; per seed 4, 2, 4"
+};
+
+struct Claim {
+  std::string study;    // the study whose run directory the metric reads
+  std::string variant;  // the variant the claim is about
+  std::string claim;    // what the paper says
+  std::string paper;    // the paper's value, as the summary table shows it
+  std::string rule;     // the pass rule in words
+  double target = 0;    // the number in the rule (goals, ratio bound, fraction of seeds)
+  // Reads the run directory `dir` (its config.toml and CSVs) and judges the rule.
+  Evidence (*judge)(const std::filesystem::path& dir, const Claim& claim);
+};
+
+// Every claim, in the order summary.md lists them.
+const std::vector<Claim>& paperClaims();
+// The claims of one study (possibly none).
+std::vector<const Claim*> claimsOf(const std::string& study);
+// The paper's value of the claim about (study, variant), or `fallback` when there is none.
+std::string paperValue(const std::string& study, const std::string& variant, const std::string& fallback);
+
+// --- the metrics (each reads the CSV columns by name; reports/README.md documents them) ---------------
+
+// multigoal: per seed, the number of goals that at least `min_fraction` of the final rollouts ended in
+// (coverage.csv). Seeds that covered none count 0.
+std::map<std::string, double> goalsCoveredPerSeed(const std::filesystem::path& dir, const std::string& variant,
+                                                  double min_fraction);
+// duplicate-tasks: per seed, the last report's KL(p(z|t1) ‖ p(z|tj)) for j = 1, 2, 3 (kl.csv, 0-based j).
+std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
+// two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.
+std::map<std::string, double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
+                                                        const std::string& column);
+
+// The median (the mean of the middle two for an even count); NaN when empty.
+double median(std::vector<double> x);
+// "mean [low, high]" with `precision` decimals.
+std::string fmtCi(const analysis::Aggregate& a, int precision = 3);
+
+}  // namespace skillspace::experiments

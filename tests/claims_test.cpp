@@ -1,0 +1,116 @@
+// The paper's claims as data (experiments/claims.h): each claim's metric read from hand-written CSVs and
+// its pass rule judged at both sides of its threshold.
+#include "experiments/claims.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <filesystem>
+#include <set>
+#include <string>
+
+#include "reports/atomic_file.h"
+
+namespace fs = std::filesystem;
+using namespace skillspace::experiments;
+
+namespace {
+
+fs::path freshDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("skillspace_claims_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+const Claim& claim(const std::string& study, const std::string& variant, const std::string& words) {
+  for (const Claim* c : claimsOf(study))
+    if (c->variant == variant && c->claim.find(words) != std::string::npos) return *c;
+  throw std::runtime_error("no claim " + study + "/" + variant + "/" + words);
+}
+
+// coverage.csv where seed s covers goals[s] of the four goals (fraction 0.5 each) and the rest 0.
+void writeCoverage(const fs::path& d, const std::vector<int>& goals) {
+  std::string csv = "study,variant,seed,goal,fraction\n";
+  for (std::size_t s = 0; s < goals.size(); ++s) {
+    for (int g = 0; g < 4; ++g)
+      csv += "multigoal,bernoulli," + std::to_string(s) + "," + std::to_string(g) + "," + (g < goals[s] ? "0.5" : "0") + "\n";
+    csv += "multigoal,bernoulli," + std::to_string(s) + ",-1,0\n";
+  }
+  skillspace::reports::writeFileAtomic(d / "coverage.csv", csv);
+  skillspace::reports::writeFileAtomic(d / "config.toml", "study = \"multigoal\"\ncoverage_min_fraction = 0.1\n");
+}
+
+}  // namespace
+
+TEST(Claims, EveryClaimHasItsWordsPaperValueRuleAndMetric) {
+  std::set<std::string> studies;
+  for (const auto& c : paperClaims()) {
+    EXPECT_FALSE(c.claim.empty() || c.paper.empty() || c.rule.empty()) << c.claim;
+    EXPECT_NE(c.judge, nullptr) << c.claim;
+    studies.insert(c.study);
+  }
+  EXPECT_EQ(studies, (std::set<std::string>{"multigoal", "duplicate-tasks", "two-goal"}));
+  EXPECT_EQ(paperValue("multigoal", "bernoulli", "-"), "4 of 4");
+  EXPECT_EQ(paperValue("multigoal", "no-such-variant", "-"), "-");
+}
+
+TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
+  const fs::path d = freshDir("multigoal");
+  const Claim& bernoulli = claim("multigoal", "bernoulli", "4 of 4");
+  writeCoverage(d, {4, 4, 3});
+  Evidence e = bernoulli.judge(d, bernoulli);
+  EXPECT_TRUE(e.available && e.reproduced) << e.text;
+  EXPECT_EQ(e.per_seed, (std::vector<double>{4, 4, 3}));
+  writeCoverage(d, {4, 3, 3});
+  e = bernoulli.judge(d, bernoulli);
+  EXPECT_FALSE(e.reproduced) << e.text;
+  EXPECT_EQ(e.text, "median 3 goals; per seed 4, 3, 3");
+  // an even count: the mean of the middle two (3.5 < 4)
+  writeCoverage(d, {4, 4, 3, 3});
+  EXPECT_FALSE(bernoulli.judge(d, bernoulli).reproduced);
+  fs::remove_all(d);
+}
+
+TEST(Claims, DuplicateTasksNeedsTheSmallestInEverySeedAndTheRatioBound) {
+  const fs::path d = freshDir("duplicate");
+  const Claim& dup = claim("duplicate-tasks", "embedding", "KL");
+  // seed -> (KL(t1‖t2), KL(t1‖t3), KL(t1‖t4)); an earlier update that must be ignored
+  auto write = [&](const std::vector<std::array<double, 3>>& kl) {
+    std::string csv = "study,variant,seed,update,task_i,task_j,kl\n";
+    for (std::size_t s = 0; s < kl.size(); ++s) {
+      for (int j = 1; j < 4; ++j) csv += "duplicate-tasks,embedding," + std::to_string(s) + ",100,0," + std::to_string(j) + ",0\n";
+      for (int j = 1; j < 4; ++j)
+        csv += "duplicate-tasks,embedding," + std::to_string(s) + ",200,0," + std::to_string(j) + "," + std::to_string(kl[s][j - 1]) + "\n";
+    }
+    skillspace::reports::writeFileAtomic(d / "kl.csv", csv);
+  };
+  write({{10, 0.5, 20}, {8, 0.2, 9}});
+  EXPECT_TRUE(dup.judge(d, dup).reproduced) << dup.judge(d, dup).text;  // medians 0.35 vs 9: 0.039
+  write({{10, 0.5, 20}, {8, 2.0, 9}});
+  EXPECT_FALSE(dup.judge(d, dup).reproduced);  // smallest in both, but median 1.25 > 0.1 × 9
+  write({{10, 0.5, 20}, {0.1, 0.2, 9}});
+  EXPECT_FALSE(dup.judge(d, dup).reproduced);  // seed 1: KL(t1‖t3) is not the smallest
+  fs::remove_all(d);
+}
+
+TEST(Claims, TwoGoalNeedsLowerInFourOfFiveSeedsAndAPairedCiBelowZero) {
+  const fs::path d = freshDir("two_goal");
+  const Claim& scaled = claim("two-goal", "regularized", "σ_t");
+  auto write = [&](const std::vector<double>& reg, const std::vector<double>& unreg) {
+    std::string csv = "study,variant,seed,task,rollout,step,abs_error,abs_error_scaled\n";
+    for (std::size_t s = 0; s < reg.size(); ++s) {
+      csv += "two-goal,regularized," + std::to_string(s) + ",0,0,0,9," + std::to_string(reg[s]) + "\n";
+      csv += "two-goal,unregularized," + std::to_string(s) + ",0,0,0,9," + std::to_string(unreg[s]) + "\n";
+    }
+    skillspace::reports::writeFileAtomic(d / "inference_error.csv", csv);
+  };
+  write({0.5, 0.4, 0.6, 0.5, 0.45}, {1.0, 1.1, 0.9, 1.0, 1.2});
+  EXPECT_TRUE(scaled.judge(d, scaled).reproduced) << scaled.judge(d, scaled).text;
+  write({0.5, 0.4, 0.6, 1.5, 1.45}, {1.0, 1.1, 0.9, 1.0, 1.2});
+  EXPECT_FALSE(scaled.judge(d, scaled).reproduced);  // lower in 3 of 5
+  // the raw-units claim reads the other column (equal there: never lower)
+  const Claim& raw = claim("two-goal", "regularized", "raw");
+  EXPECT_FALSE(raw.judge(d, raw).reproduced);
+  fs::remove_all(d);
+}
