@@ -38,16 +38,6 @@ agent::LearnerConfig DidacticConfig::learnerFor(const std::string& variant) cons
 
 namespace {
 
-struct StudyText {
-  const char* name;
-  const char* description;
-};
-const StudyText kStudies[] = {
-    {"multigoal", "section 6.1, Fig. 2 left/middle: one task, four goals; Bernoulli vs Gaussian embedding"},
-    {"duplicate-tasks", "section 6.1, Fig. 2 right: four tasks, tasks 1 and 3 identical; KL between embeddings"},
-    {"two-goal", "appendix A.6, Fig. 5: two goals, 3-D Gaussian z, with vs without the inference regularizer"},
-};
-
 // The history segment [s_{i−H}; …; s_i] of an episode, padded at the start by repeating s_0 (as the replay).
 Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
   const int S = static_cast<int>(obs.rows());
@@ -76,19 +66,24 @@ CsvSchema didacticSchema(int dz) {
         "policy_log_std_at_bound", "inference_log_std_at_bound"}}};
 }
 
-class Didactic final : public ConfiguredStudy<DidacticConfig> {
+// What the three didactic studies share: the units (variant × seed), their training, evaluations and final
+// rollouts, and the report's common rows and figures. Each study (below) adds its structural defaults, its
+// own rows of summary.md and its own figures.
+class Didactic : public ConfiguredStudy<DidacticConfig> {
  public:
-  explicit Didactic(const StudyText& text) : text_(text) { config_.study = text.name; applyStudyDefaults(); }
-  std::string name() const override { return text_.name; }
-  std::string description() const override { return text_.description; }
+  Didactic(const char* name, const char* description, const char* task_set, std::vector<std::string> variants)
+      : name_(name), description_(description), task_set_(task_set), variants_(std::move(variants)) {
+    applyStudyDefaults();
+  }
+  std::string name() const override { return name_; }
+  std::string description() const override { return description_; }
 
   void configure(const toml::table& table) override {
     config_ = DidacticConfig{};
-    config_.study = text_.name;
     applyStudyDefaults();
     DidacticConfig c = config_;
     readConfig(table, c);
-    if (c.study != text_.name) throw ConfigError("study must be \"" + std::string(text_.name) + "\", got \"" + c.study + "\"");
+    if (c.study != name_) throw ConfigError("study must be \"" + name_ + "\", got \"" + c.study + "\"");
     config_ = c;
   }
 
@@ -173,20 +168,20 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
   std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) override;
 
  private:
+  // The study's own defaults live in experiments/configs/<study>.toml; these are the structural ones.
   void applyStudyDefaults() {
-    // The study's own defaults live in experiments/configs/<study>.toml; these are the structural ones.
-    if (config_.study == "multigoal") {
-      config_.env.task_set = "multigoal";
-      config_.variants = {"bernoulli", "gaussian"};
-    } else if (config_.study == "duplicate-tasks") {
-      config_.env.task_set = "duplicate";
-      config_.variants = {"embedding"};
-    } else {
-      config_.env.task_set = "two-goal";
-      config_.variants = {"regularized", "unregularized"};
-    }
+    config_.study = name_;
+    config_.env.task_set = task_set_;
+    config_.variants = variants_;
   }
 
+ protected:
+  // The study's own rows of the summary table, and its own figures (files appended to `written`).
+  virtual void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const = 0;
+  virtual void studyFigures(const std::filesystem::path&, const DidacticConfig&, const CsvSchema&,
+                            std::vector<std::string>&) const {}
+
+ private:
   static analysis::EmbeddingParams embeddingParams(const agent::SkillLearner& learner) {
     analysis::EmbeddingParams p;
     p.family = learner.config().embedding.family;
@@ -249,14 +244,15 @@ class Didactic final : public ConfiguredStudy<DidacticConfig> {
     out.row("coverage.csv", {study, variant, (long long)seed, (long long)-1, cov.none_fraction});
   }
 
-  StudyText text_;
+  std::string name_, description_, task_set_;
+  std::vector<std::string> variants_;
 };
 
 double num(const std::string& s) { return std::stod(s); }
 
 std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
   DidacticConfig c;
-  c.study = text_.name;
+  c.study = name_;
   try {
     readConfig(parseToml(reports::readFile(dir / "config.toml"), (dir / "config.toml").string()), c);
   } catch (const ConfigError& e) {
@@ -305,81 +301,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     }
   }
 
-  if (name() == "multigoal") {
-    for (const auto& v : c.variants) {
-      std::vector<double> x;
-      for (const auto& [seed, n] : goalsCoveredPerSeed(dir, v, c.coverage_min_fraction)) x.push_back(n);
-      const auto a = analysis::aggregate(x);
-      std::ostringstream per_seed;
-      for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
-      md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
-         << c.coverage_min_fraction << ") | " << v << " | " << paperValue(name(), v, "–") << " | " << fmtCi(a, 2)
-         << "; median " << median(x) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
-    }
-  }
-
-  if (name() == "duplicate-tasks") {
-    const auto last = finalKlFromFirstTask(dir);
-    std::vector<double> per_j[4];
-    for (int j = 1; j < 4; ++j) {
-      for (const auto& [s, kl] : last)
-        if (kl.count(j)) per_j[j].push_back(kl.at(j));
-      const auto a = analysis::aggregate(per_j[j]);
-      std::ostringstream per_seed;
-      for (std::size_t i = 0; i < per_j[j].size(); ++i) per_seed << (i ? ", " : "") << per_j[j][i];
-      md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | "
-         << (j == 2 ? paperValue(name(), "embedding", "≈ 0") : "large") << " | " << fmtCi(a) << "; per seed "
-         << per_seed.str() << " | " << a.n << " |\n";
-    }
-    // In how many seeds KL(t1‖t3) is the smallest of the three, and its median against the others'
-    int smallest = 0, seeds_n = 0;
-    std::vector<double> others;
-    for (const auto& [s, kl] : last) {
-      if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
-      ++seeds_n;
-      others.push_back(std::min(kl.at(1), kl.at(3)));
-      smallest += kl.at(2) < others.back();
-    }
-    md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of " << seeds_n
-       << " | " << seeds_n << " |\n";
-    if (!per_j[2].empty())
-      md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
-         << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
-  }
-
-  if (name() == "two-goal") {
-    for (const char* column : {"abs_error_scaled", "abs_error"}) {
-      const bool scaled = std::string(column) == "abs_error_scaled";
-      std::map<std::string, std::map<std::string, double>> per_seed;
-      for (const auto& v : c.variants) {
-        per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
-        std::vector<double> x;
-        std::ostringstream list;
-        for (const auto& [s, e] : per_seed[v]) {
-          x.push_back(e);
-          list << (x.size() > 1 ? ", " : "") << e;
-        }
-        const auto a = analysis::aggregate(x);
-        md << "| mean inference error " << (scaled ? "\\|E_q[z\\|a,s^H] − z\\| / σ_t" : "\\|E_q[z\\|a,s^H] − z\\| (raw units)")
-           << " over steps and rollouts | " << v << " | " << paperValue(name(), v, "higher (constant residual)") << " | "
-           << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
-      }
-      // paired by seed: regularized − unregularized
-      if (per_seed.count("regularized") && per_seed.count("unregularized")) {
-        std::vector<double> d;
-        int lower = 0;
-        for (const auto& [s, e] : per_seed["regularized"])
-          if (per_seed["unregularized"].count(s)) {
-            d.push_back(e - per_seed["unregularized"][s]);
-            lower += d.back() < 0;
-          }
-        const auto a = analysis::aggregate(d);
-        md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
-           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
-           << " | " << a.n << " |\n";
-      }
-    }
-  }
+  studyRows(dir, c, md);
   // The paper's claims (experiments/claims.h), each judged by its pass rule
   std::vector<std::string> verdicts;
   for (const Claim* claim : claimsOf(name())) {
@@ -407,7 +329,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   // gnuplot addresses columns by number: `$N` of a column looked up by name in the schema
   const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
   auto col = [&](const std::string& file, const std::string& column) { return "$" + std::to_string(csvColumn(schema, file, column)); };
-  const std::string T = "trajectories.csv", R = "returns.csv", K = "kl.csv", E = "inference_error.csv";
+  const std::string T = "trajectories.csv", R = "returns.csv";
   for (const auto& v : c.variants) {
     std::ostringstream g;
     // One line per rollout (a plot per rollout index, so consecutive rollouts are not joined).
@@ -434,21 +356,144 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "returns", g.str())) written.push_back(f);
   }
-  // (no KL rows when the learner has no latent, e.g. --set learner.variant="task-id": no figure then)
-  if (name() == "duplicate-tasks" && !reports::readCsv(dir / "kl.csv").rows.empty()) {
+  studyFigures(dir, c, schema, written);
+  return written;
+}
+
+
+// multigoal (Fig. 2 left/middle): T = 1, four goals; Bernoulli against Gaussian z.
+class Multigoal final : public Didactic {
+ public:
+  Multigoal()
+      : Didactic("multigoal", "section 6.1, Fig. 2 left/middle: one task, four goals; Bernoulli vs Gaussian embedding",
+                 "multigoal", {"bernoulli", "gaussian"}) {}
+
+ protected:
+  void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
+    for (const auto& v : c.variants) {
+      std::vector<double> x;
+      for (const auto& [seed, n] : goalsCoveredPerSeed(dir, v, c.coverage_min_fraction)) x.push_back(n);
+      const auto a = analysis::aggregate(x);
+      std::ostringstream per_seed;
+      for (std::size_t i = 0; i < x.size(); ++i) per_seed << (i ? ", " : "") << x[i];
+      md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
+         << c.coverage_min_fraction << ") | " << v << " | " << paperValue(name(), v, "–") << " | " << fmtCi(a, 2)
+         << "; median " << median(x) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
+    }
+  }
+};
+
+// duplicate-tasks (Fig. 2 right): T = 4, tasks 1 and 3 identical; the KL between task embeddings.
+class DuplicateTasks final : public Didactic {
+ public:
+  DuplicateTasks()
+      : Didactic("duplicate-tasks",
+                 "section 6.1, Fig. 2 right: four tasks, tasks 1 and 3 identical; KL between embeddings", "duplicate",
+                 {"embedding"}) {}
+
+ protected:
+  void studyRows(const std::filesystem::path& dir, const DidacticConfig&, std::ostream& md) const override {
+    const auto last = finalKlFromFirstTask(dir);
+    std::vector<double> per_j[4];
+    for (int j = 1; j < 4; ++j) {
+      for (const auto& [s, kl] : last)
+        if (kl.count(j)) per_j[j].push_back(kl.at(j));
+      const auto a = analysis::aggregate(per_j[j]);
+      std::ostringstream per_seed;
+      for (std::size_t i = 0; i < per_j[j].size(); ++i) per_seed << (i ? ", " : "") << per_j[j][i];
+      md << "| final KL(p(z\\|t1) ‖ p(z\\|t" << j + 1 << ")) | embedding | "
+         << (j == 2 ? paperValue(name(), "embedding", "≈ 0") : "large") << " | " << fmtCi(a) << "; per seed "
+         << per_seed.str() << " | " << a.n << " |\n";
+    }
+    // In how many seeds KL(t1‖t3) is the smallest of the three, and its median against the others'
+    int smallest = 0, seeds_n = 0;
+    std::vector<double> others;
+    for (const auto& [s, kl] : last) {
+      if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
+      ++seeds_n;
+      others.push_back(std::min(kl.at(1), kl.at(3)));
+      smallest += kl.at(2) < others.back();
+    }
+    md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of "
+       << seeds_n << " | " << seeds_n << " |\n";
+    if (!per_j[2].empty())
+      md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
+         << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
+  }
+  // KL over training (no KL rows when the learner has no latent, e.g. --set learner.variant="task-id": no figure then)
+  void studyFigures(const std::filesystem::path& dir, const DidacticConfig&, const CsvSchema& schema,
+                    std::vector<std::string>& written) const override {
+    if (reports::readCsv(dir / "kl.csv").rows.empty()) return;
+    auto col = [&](const std::string& file, const std::string& column) {
+      return "$" + std::to_string(csvColumn(schema, file, column));
+    };
+    const std::string K = "kl.csv";
     std::ostringstream g;
-    g << "set key top right\nset termoption noenhanced\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over training (mean over seeds)'\n"
+    g << "set key top right\nset termoption noenhanced\nset logscale y\nset title 'KL(p(z|t1) || p(z|tj)) over "
+         "training (mean over seeds)'\n"
       << "set xlabel 'learner updates'\nset ylabel 'KL'\nplot ";
     for (int j = 1; j < 4; ++j)
-      g << (j > 1 ? ", " : "") << "'" << K << "' skip 1 using " << csvColumn(schema, K, "update") << ":(" << col(K, "task_i")
-        << " == 0 && " << col(K, "task_j") << " == " << j << " ? " << col(K, "kl")
+      g << (j > 1 ? ", " : "") << "'" << K << "' skip 1 using " << csvColumn(schema, K, "update") << ":("
+        << col(K, "task_i") << " == 0 && " << col(K, "task_j") << " == " << j << " ? " << col(K, "kl")
         << " + 1e-6 : 1/0) smooth unique with lines lw 2 title 'KL(t1||t" << j + 1 << ")'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "kl", g.str())) written.push_back(f);
   }
-  if (name() == "two-goal") {
+};
+
+// two-goal (appendix A.6, Fig. 5): T = 2, 3-D Gaussian z, with and without the inference regularizer.
+class TwoGoal final : public Didactic {
+ public:
+  TwoGoal()
+      : Didactic("two-goal",
+                 "appendix A.6, Fig. 5: two goals, 3-D Gaussian z, with vs without the inference regularizer",
+                 "two-goal", {"regularized", "unregularized"}) {}
+
+ protected:
+  void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
+    for (const char* column : {"abs_error_scaled", "abs_error"}) {
+      const bool scaled = std::string(column) == "abs_error_scaled";
+      std::map<std::string, std::map<std::string, double>> per_seed;
+      for (const auto& v : c.variants) {
+        per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
+        std::vector<double> x;
+        std::ostringstream list;
+        for (const auto& [s, e] : per_seed[v]) {
+          x.push_back(e);
+          list << (x.size() > 1 ? ", " : "") << e;
+        }
+        const auto a = analysis::aggregate(x);
+        md << "| mean inference error "
+           << (scaled ? "\\|E_q[z\\|a,s^H] − z\\| / σ_t" : "\\|E_q[z\\|a,s^H] − z\\| (raw units)")
+           << " over steps and rollouts | " << v << " | " << paperValue(name(), v, "higher (constant residual)")
+           << " | " << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
+      }
+      // paired by seed: regularized − unregularized
+      if (per_seed.count("regularized") && per_seed.count("unregularized")) {
+        std::vector<double> d;
+        int lower = 0;
+        for (const auto& [s, e] : per_seed["regularized"])
+          if (per_seed["unregularized"].count(s)) {
+            d.push_back(e - per_seed["unregularized"][s]);
+            lower += d.back() < 0;
+          }
+        const auto a = analysis::aggregate(d);
+        md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
+           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of "
+           << d.size() << " | " << a.n << " |\n";
+      }
+    }
+  }
+  // The inference error along an episode
+  void studyFigures(const std::filesystem::path& dir, const DidacticConfig& c, const CsvSchema& schema,
+                    std::vector<std::string>& written) const override {
+    auto col = [&](const std::string& file, const std::string& column) {
+      return "$" + std::to_string(csvColumn(schema, file, column));
+    };
+    const std::string E = "inference_error.csv";
     std::ostringstream g;
-    g << "set key top right\nset termoption noenhanced\nset title 'inference error along an episode (mean over rollouts and seeds)'\n"
+    g << "set key top right\nset termoption noenhanced\nset title 'inference error along an episode (mean over "
+         "rollouts and seeds)'\n"
       << "set xlabel 'step'\nset ylabel '|E_q[z|a,s^H] - z|'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
       g << (i ? ", " : "") << "'" << E << "' skip 1 using " << csvColumn(schema, E, "step") << ":(strcol("
@@ -457,14 +502,14 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "inference_error", g.str())) written.push_back(f);
   }
-  return written;
-}
+};
 
 }  // namespace
 
 std::unique_ptr<Study> makeDidacticStudy(const std::string& name) {
-  for (const auto& t : kStudies)
-    if (name == t.name) return std::make_unique<Didactic>(t);
+  if (name == "multigoal") return std::make_unique<Multigoal>();
+  if (name == "duplicate-tasks") return std::make_unique<DuplicateTasks>();
+  if (name == "two-goal") return std::make_unique<TwoGoal>();
   throw ConfigError("makeDidacticStudy: unknown study " + name);
 }
 
