@@ -1,6 +1,7 @@
 #include "experiments/config_io.h"
 
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "reports/csv.h"
@@ -193,9 +194,50 @@ std::string TomlWriter::text(const std::string& prefix) const {
   return s;
 }
 
+const std::map<std::string, std::string>& embeddedConfigs();  // generated from experiments/configs/
+
+namespace {
+
+// Inserts every key of `from` that `into` lacks, into sub-tables too.
+void fillMissing(toml::table& into, const toml::table& from) {
+  for (const auto& [key, node] : from) {
+    toml::node* have = into.get(key);
+    if (!have) {
+      into.insert(key, node);
+    } else if (have->is_table() && node.is_table()) {
+      fillMissing(*have->as_table(), *node.as_table());
+    }
+  }
+}
+
+// Replaces `preset = "<name>"` in any table by the preset's keys (the table's own keys win).
+void expandPresets(toml::table& table, const std::string& source, const std::string& where) {
+  if (toml::node* p = table.get("preset")) {
+    const std::string key = where.empty() ? "preset" : where + ".preset";
+    if (!p->is_string()) throw ConfigError(source + ": " + key + " must be a string naming a preset of experiments/configs/presets/");
+    const std::string name = p->as_string()->get();
+    const auto& configs = embeddedConfigs();
+    const auto it = configs.find("presets/" + name);
+    if (it == configs.end()) {
+      std::string known;
+      for (const auto& [k, v] : configs)
+        if (k.rfind("presets/", 0) == 0) known += (known.empty() ? "" : ", ") + k.substr(8);
+      throw ConfigError(source + ": " + key + " = \"" + name + "\": no such preset; known presets: " + known);
+    }
+    table.erase("preset");
+    fillMissing(table, toml::parse(it->second, "experiments/configs/presets/" + name + ".toml"));
+  }
+  for (auto& [key, node] : table)
+    if (node.is_table()) expandPresets(*node.as_table(), source, where.empty() ? std::string(key.str()) : where + "." + std::string(key.str()));
+}
+
+}  // namespace
+
 toml::table parseToml(const std::string& text, const std::string& source) {
   try {
-    return toml::parse(text, source);
+    toml::table t = toml::parse(text, source);
+    expandPresets(t, source, "");
+    return t;
   } catch (const toml::parse_error& e) {
     std::ostringstream s;
     s << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": invalid TOML: " << e.description();

@@ -129,7 +129,9 @@ std::string writeConfig(Config& config) {
   return writer.text();
 }
 
-// Parses TOML text; a syntax error becomes a ConfigError naming the source, line and column.
+// Parses TOML text; a syntax error becomes a ConfigError naming the source, line and column. A table
+// holding `preset = "<name>"` gets the keys of experiments/configs/presets/<name>.toml that it lacks (its
+// own keys win; an unknown name is a ConfigError listing the presets).
 toml::table parseToml(const std::string& text, const std::string& source);
 // Applies one `--set key=value` override (dotted key; the value is TOML, or else a bare string).
 void applyOverride(toml::table& table, const std::string& assignment);

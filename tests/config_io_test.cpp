@@ -113,3 +113,27 @@ TEST(ConfigIo, OverrideWithoutEqualsIsAnError) {
   EXPECT_THROW(applyOverride(t, "env.mass"), ConfigError);
   EXPECT_THROW(applyOverride(t, "env..mass=1"), ConfigError);
 }
+
+// experiments/configs/presets/point-mass.toml fills in what a section lacks; the section's own keys win.
+TEST(ConfigIo, APresetFillsInMissingKeysAndTheSectionsOwnKeysWin) {
+  const toml::table t = parseToml("[learner]\npreset = \"point-mass\"\nalpha1 = 0.5\n[learner.policy]\nhidden = [8]\n", "test");
+  const toml::table& l = *t["learner"].as_table();
+  EXPECT_FALSE(l.contains("preset"));
+  EXPECT_EQ(l["alpha1"].value<double>(), 0.5);                      // own key
+  EXPECT_EQ(l["alpha3"].value<double>(), 0.01);                     // from the preset
+  EXPECT_EQ(l["policy"]["learning_rate"].value<double>(), 0.001);   // from the preset, into a sub-table it has
+  EXPECT_EQ(l["policy"]["hidden"].as_array()->size(), 1u);          // own sub-table key kept
+  EXPECT_EQ(l["critic"]["learning_rate"].value<double>(), 0.001);   // a sub-table only the preset has
+}
+
+TEST(ConfigIo, AnUnknownPresetIsAnErrorListingThePresets) {
+  try {
+    parseToml("[learner]\npreset = \"no-such\"\n", "cfg.toml");
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("cfg.toml: learner.preset = \"no-such\": no such preset"), std::string::npos) << m;
+    EXPECT_NE(m.find("point-mass"), std::string::npos) << m;
+  }
+  EXPECT_THROW(parseToml("preset = 3\n", "cfg.toml"), ConfigError);
+}
