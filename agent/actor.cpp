@@ -14,7 +14,7 @@ Actor::Actor(const SkillLearner& learner) {
   T_ = learner.taskCount();
   dz_ = learner.zSize();
   cond_ = learner.latentSize();
-  bernoulli_ = c.embedding.family == "bernoulli";
+  bernoulli_ = c.embedding.family == Family::kBernoulli;
   tau_ = static_cast<float>(c.embedding.temperature);
   logit_bound_ = static_cast<float>(c.embedding.logit_bound);
   emb_ls_lo_ = static_cast<float>(c.embedding.log_std_min);

@@ -8,28 +8,46 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <vector>
+
+#include "dynamics/choice.h"
 
 namespace skillspace::agent {
 
 struct ConfigRangeCheck {
-  const char* section;  // the key prefix in messages ("retrace", "replay", "nlopt_search")
+  std::string prefix;  // the key prefix in messages ("retrace", "replay", "nlopt_search"; "" at the top)
 
   template <class T>
   void field(const char* key, T& value, T lo, T hi) const {
     if (!(value >= lo && value <= hi)) {  // also rejects NaN
       std::ostringstream msg;
-      msg << "config: " << section << "." << key << " must be in [" << lo << ", " << hi << "], got " << value;
+      msg << "config: " << path(key) << " must be in [" << lo << ", " << hi << "], got " << value;
       throw std::invalid_argument(msg.str());
     }
   }
   void field(const char*, bool&) const {}
+  template <class T>
+  void field(const char* key, std::vector<T>& values, T lo, T hi) const {
+    for (T& v : values) field(key, v, lo, hi);
+  }
+  void field(const char*, std::string&) const {}
+  template <class S>
+  void section(const char* key, S& sub) const {
+    ConfigRangeCheck check{path(key)};
+    sub.visit(check);
+  }
+  std::string path(const char* key) const { return prefix.empty() ? key : prefix + "." + key; }
+  // an enum (dynamics/choice.h) holds a named value by construction
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char*, E&) const {}
   void field(const char* key, std::string& value, std::initializer_list<const char*> choices) const {
     std::string list;
     for (const char* c : choices) {
       if (value == c) return;
       list += (list.empty() ? "" : ", ") + std::string(c);
     }
-    throw std::invalid_argument("config: " + std::string(section) + "." + key + " must be one of " + list +
+    throw std::invalid_argument("config: " + path(key) + " must be one of " + list +
                                 ", got \"" + value + "\"");
   }
 };

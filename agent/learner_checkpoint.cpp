@@ -20,6 +20,10 @@ struct ConfigPut {
   void field(const char* k, bool& v) { ck.putInt(key(k), v ? 1 : 0); }
   void field(const char* k, std::string& v, std::initializer_list<const char*>) { ck.putString(key(k), v); }
   void field(const char* k, std::string& v) { ck.putString(key(k), v); }
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* k, E& v) {
+    ck.putString(key(k), toString(v));
+  }
   void field(const char* k, std::vector<int>& v, int, int) {
     Eigen::VectorXd x(v.size());
     for (std::size_t i = 0; i < v.size(); ++i) x[i] = v[i];
@@ -52,6 +56,11 @@ struct ConfigGet {
   void field(const char* k, std::string& v, std::initializer_list<const char*>) { field(k, v); }
   void field(const char* k, std::string& v) {
     if (ck.has(key(k))) v = ck.getString(key(k));
+  }
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* k, E& v) {
+    if (ck.has(key(k)) && !fromString(ck.getString(key(k)), v))
+      throw CheckpointError("checkpoint " + key(k) + " = \"" + ck.getString(key(k)) + "\" is not one of " + choiceList<E>());
   }
   void field(const char* k, std::vector<int>& v, int, int) {
     if (!ck.has(key(k))) return;
@@ -110,7 +119,7 @@ void putMeta(Checkpoint& ck, const SkillLearner& l) {
   ck.putVector("meta/control_period", Eigen::VectorXd::Constant(1, spec.control_period));
   ck.putVector("meta/action_low", spec.action_low);
   ck.putVector("meta/action_high", spec.action_high);
-  ck.putString("meta/variant", l.config().variant);
+  ck.putString("meta/variant", toString(l.config().variant));
   ck.putInt("meta/z_size", l.zSize());
   ck.putInt("meta/latent_size", l.latentSize());
 }
@@ -123,8 +132,8 @@ void checkMeta(const Checkpoint& ck, const SkillLearner& l) {
   ck.requireInt("meta/action_size", l.actionSize(), "action size");
   ck.requireInt("meta/task_count", l.taskCount(), "task count");
   const std::string variant = ck.getString("meta/variant");
-  if (variant != l.config().variant)
-    refuse(ck, "learner variant is " + variant + " in the checkpoint, expected " + l.config().variant);
+  if (variant != toString(l.config().variant))
+    refuse(ck, "learner variant is " + variant + " in the checkpoint, expected " + toString(l.config().variant));
   ck.requireInt("meta/z_size", l.zSize(), "z size (embedding.z_size)");
   ck.requireInt("meta/latent_size", l.latentSize(), "policy latent (conditioning) size");
 }

@@ -10,8 +10,55 @@
 #include <string>
 #include <vector>
 
+#include "agent/config_check.h"
+#include "agent/distributions.h"
 #include "agent/replay_buffer.h"
 #include "agent/retrace.h"
+#include "dynamics/choice.h"
+
+namespace skillspace::agent {
+
+// The choices of the learner's config, each an enum with its TOML names (dynamics/choice.h).
+// variant: embedding (the method); no-kl (α2 = 0, q_ψ trained as a probe only); task-id (policy on
+// one-hot t, no z); flat (one task, no t and no z: the from-scratch baseline).
+enum class Variant { kEmbedding, kNoKl, kTaskId, kFlat };
+// embedding.family: gaussian (mean, log-std) | bernoulli (d_z logits, binary Concrete).
+enum class Family { kGaussian, kBernoulli };
+// inference_reward, actor_z and bound_gradient: see LearnerConfig.
+enum class InferenceReward { kLogQ, kMutualInformation };
+enum class ActorZ { kFresh, kReplay };
+// bound_gradient: BoundGradient of agent/distributions.h.
+
+}  // namespace skillspace::agent
+
+namespace skillspace {
+template <>
+struct ChoiceNames<agent::Variant> {
+  static constexpr Choice<agent::Variant> table[] = {{agent::Variant::kEmbedding, "embedding"},
+                                                     {agent::Variant::kNoKl, "no-kl"},
+                                                     {agent::Variant::kTaskId, "task-id"},
+                                                     {agent::Variant::kFlat, "flat"}};
+};
+template <>
+struct ChoiceNames<agent::Family> {
+  static constexpr Choice<agent::Family> table[] = {{agent::Family::kGaussian, "gaussian"},
+                                                    {agent::Family::kBernoulli, "bernoulli"}};
+};
+template <>
+struct ChoiceNames<agent::InferenceReward> {
+  static constexpr Choice<agent::InferenceReward> table[] = {{agent::InferenceReward::kLogQ, "log-q"},
+                                                             {agent::InferenceReward::kMutualInformation, "mutual-information"}};
+};
+template <>
+struct ChoiceNames<agent::ActorZ> {
+  static constexpr Choice<agent::ActorZ> table[] = {{agent::ActorZ::kFresh, "fresh"}, {agent::ActorZ::kReplay, "replay"}};
+};
+template <>
+struct ChoiceNames<agent::BoundGradient> {
+  static constexpr Choice<agent::BoundGradient> table[] = {{agent::BoundGradient::kInward, "inward"},
+                                                           {agent::BoundGradient::kZero, "zero"}};
+};
+}  // namespace skillspace
 
 namespace skillspace::agent {
 
@@ -26,7 +73,7 @@ inline void requireHidden(const std::vector<int>& h, const char* key) {
 
 // embedding.*: p_φ(z|t), a linear map from one-hot(t) to the distribution parameters.
 struct EmbeddingConfig {
-  std::string family = "gaussian";  // gaussian (mean, log-std) | bernoulli (d_z logits, binary Concrete)
+  Family family = Family::kGaussian;  // gaussian (mean, log-std) | bernoulli (d_z logits, binary Concrete)
   int z_size = 3;                   // d_z (DESIGN.md: 3 for both families)
   double learning_rate = 1e-4;      // Table 1
   double log_std_min = -5.0;        // DESIGN.md: Gaussian log-std clamped to [-5, 2]
@@ -40,7 +87,7 @@ struct EmbeddingConfig {
                                     // surrogate, used by the gradient check of the Concrete path)
   template <class V>
   void visit(V& v) {
-    v.field("family", family, {"gaussian", "bernoulli"});
+    v.field("family", family);
     v.field("z_size", z_size, 1, 64);
     v.field("learning_rate", learning_rate, 0.0, 1.0);
     v.field("log_std_min", log_std_min, -20.0, 20.0);
@@ -143,9 +190,7 @@ struct TrainerConfig {
 };
 
 struct LearnerConfig {
-  // embedding: the method. no-kl: α2 = 0 (q_ψ trained as a probe only). task-id: policy on one-hot t, no z.
-  // flat: one task, no t and no z (the from-scratch baseline).
-  std::string variant = "embedding";
+  Variant variant = Variant::kEmbedding;  // the enum's comment above
   double alpha1 = 1e-4;  // weight of H[p_φ(z|t)]           (Table 1, manipulation)
   double alpha2 = 1e-5;  // weight of log q_ψ(z|a,s^H) in r̂ (eq. 3)
   double alpha3 = 1e-4;  // weight of H[π_θ(·|s,z)] in r̂ and the actor objective
@@ -159,7 +204,7 @@ struct LearnerConfig {
   // - inference_reward: log-q, r̂ = r + α2 log q_ψ(z|a,s^H) + α3 H[π] (eq. 3); mutual-information,
   //   r̂ = r + α2 (log q_ψ(z|a,s^H) − log p_φ(z|t)) + α3 H[π], the per-step form of the bound of eq. 2 (the
   //   −log p(z|t) pays H[p(z|t)] at every step, like the cross-entropy it is paired with).
-  std::string inference_reward = "log-q";
+  InferenceReward inference_reward = InferenceReward::kLogQ;
   // - α2 schedule: α2 goes linearly from alpha2_start to alpha2 over the first alpha2_anneal_updates learner
   //   updates (0: constant α2).
   double alpha2_start = 0.0;
@@ -167,11 +212,11 @@ struct LearnerConfig {
   // - bound_gradient: how every clamp (policy, embedding and inference log σ, Bernoulli logits) passes
   //   gradients outside its bounds. inward: a gradient whose descent step points back inside passes (a
   //   parameter beyond a bound can come back); zero: the clamp's own derivative, 0 outside (it is trapped).
-  std::string bound_gradient = "inward";
+  BoundGradient bound_gradient = BoundGradient::kInward;
   // - actor_z: the z of the actor loss (eq. 5). fresh: z ~ p_φ(z|t) drawn anew on the replayed states, for θ
   //   and φ; replay: θ's gradient at the replay's stored z (the z those states were visited under), φ's at a
   //   fresh z (one more policy and critic pass).
-  std::string actor_z = "fresh";
+  ActorZ actor_z = ActorZ::kFresh;
 
   EmbeddingConfig embedding;
   PolicyConfig policy;
@@ -182,10 +227,10 @@ struct LearnerConfig {
   ActorConfig actor;
   TrainerConfig trainer;
 
-  bool hasLatent() const { return variant == "embedding" || variant == "no-kl"; }
+  bool hasLatent() const { return variant == Variant::kEmbedding || variant == Variant::kNoKl; }
   // α2 after `updates` learner updates (the schedule above; 0 for every variant but embedding).
   double alpha2At(long long updates) const {
-    if (variant != "embedding") return 0.0;
+    if (variant != Variant::kEmbedding) return 0.0;
     if (alpha2_anneal_updates <= 0 || updates >= alpha2_anneal_updates) return alpha2;
     const double f = static_cast<double>(updates) / alpha2_anneal_updates;
     return alpha2_start + (alpha2 - alpha2_start) * f;
@@ -193,17 +238,17 @@ struct LearnerConfig {
 
   template <class V>
   void visit(V& v) {
-    v.field("variant", variant, {"embedding", "no-kl", "task-id", "flat"});
+    v.field("variant", variant);
     v.field("alpha1", alpha1, 0.0, 1e6);
     v.field("alpha2", alpha2, 0.0, 1e6);
     v.field("alpha3", alpha3, 0.0, 1e6);
     v.field("batch_size", batch_size, 1, 4096);
     v.field("prior_kl", prior_kl, 0.0, 1e6);
-    v.field("inference_reward", inference_reward, {"log-q", "mutual-information"});
+    v.field("inference_reward", inference_reward);
     v.field("alpha2_start", alpha2_start, 0.0, 1e6);
     v.field("alpha2_anneal_updates", alpha2_anneal_updates, 0, 1000000000);
-    v.field("bound_gradient", bound_gradient, {"inward", "zero"});
-    v.field("actor_z", actor_z, {"fresh", "replay"});
+    v.field("bound_gradient", bound_gradient);
+    v.field("actor_z", actor_z);
     v.section("embedding", embedding);
     v.section("policy", policy);
     v.section("critic", critic);
@@ -214,19 +259,7 @@ struct LearnerConfig {
     v.section("trainer", trainer);
   }
   void validate() const {
-    if (variant != "embedding" && variant != "no-kl" && variant != "task-id" && variant != "flat")
-      throw std::invalid_argument("config: variant must be one of embedding, no-kl, task-id, flat, got " + variant);
-    if (embedding.family != "gaussian" && embedding.family != "bernoulli")
-      throw std::invalid_argument("config: embedding.family must be gaussian or bernoulli, got " + embedding.family);
-    if (inference_reward != "log-q" && inference_reward != "mutual-information")
-      throw std::invalid_argument("config: inference_reward must be log-q or mutual-information, got " +
-                                  inference_reward);
-    if (actor_z != "fresh" && actor_z != "replay")
-      throw std::invalid_argument("config: actor_z must be fresh or replay, got " + actor_z);
-    if (bound_gradient != "inward" && bound_gradient != "zero")
-      throw std::invalid_argument("config: bound_gradient must be inward or zero, got " + bound_gradient);
-    if (batch_size < 1 || batch_size > 4096)
-      throw std::invalid_argument("config: batch_size must be in [1, 4096], got " + std::to_string(batch_size));
+    checkConfigRanges(*this, "");  // every key's range as visit declares it, the sections' too
     embedding.validate();
     policy.validate();
     critic.validate();

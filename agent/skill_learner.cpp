@@ -38,16 +38,16 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
   A_ = spec.action_size;
   T_ = spec.task_count;
   if (S_ < 1 || A_ < 1 || T_ < 1) throw std::invalid_argument("SkillLearner: the environment spec has an empty size");
-  if (config_.variant == "flat" && T_ != 1)
+  if (config_.variant == Variant::kFlat && T_ != 1)
     throw std::invalid_argument("config: variant = flat needs an environment with one task, got " +
                                 std::to_string(T_));
-  bernoulli_ = config_.embedding.family == "bernoulli";
-  mutual_information_ = config_.inference_reward == "mutual-information";
-  bound_mode_ = config_.bound_gradient == "zero" ? BoundGradient::kZero : BoundGradient::kInward;
+  bernoulli_ = config_.embedding.family == Family::kBernoulli;
+  mutual_information_ = config_.inference_reward == InferenceReward::kMutualInformation;
+  bound_mode_ = config_.bound_gradient;
   if (config_.hasLatent()) {
     dz_ = config_.embedding.z_size;
     cond_ = dz_;
-  } else if (config_.variant == "task-id") {
+  } else if (config_.variant == Variant::kTaskId) {
     dz_ = 0;
     cond_ = T_;
   } else {
@@ -72,7 +72,7 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
 
   const int BN = config_.batch_size * config_.retrace.sequence_length;
   const int M = config_.retrace.action_samples;
-  const int critic_in = S_ + A_ + dz_ + (config_.variant == "flat" ? 0 : T_);
+  const int critic_in = S_ + A_ + dz_ + (config_.variant == Variant::kFlat ? 0 : T_);
   policy_ = Mlp<Scalar>(S_ + cond_, config_.policy.hidden, 2 * A_, BN);
   critic_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, BN);
   critic_target_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, (M + 1) * BN);
@@ -133,7 +133,7 @@ void SkillLearnerT<Scalar>::buildPolicyInput(const Eigen::Ref<const Matrix>& s, 
 // Rows [S + A + d_z, S + A + d_z + T) of a critic input block: one-hot(t) (nothing for flat).
 template <typename Scalar>
 void SkillLearnerT<Scalar>::taskOneHot(const ReplayBatch& batch, int rows_offset, Matrix& x) const {
-  if (config_.variant == "flat") return;
+  if (config_.variant == Variant::kFlat) return;
   const int BN = batch.columns();
   const int reps = static_cast<int>(x.cols()) / BN;
   x.middleRows(rows_offset, T_).setZero();
@@ -401,7 +401,7 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   // J(θ, φ) = mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]] + α1 mean_t H[p_φ(z|t)]   (eq. 5, 14, 15)
   //   − β mean_t KL(p_φ(z|t) ‖ prior)   (LearnerConfig::prior_kl)
   const double embedding_terms = config_.alpha1 * entropy_term - config_.prior_kl * prior_term;
-  if (dz_ > 0 && config_.actor_z == "replay") {
+  if (dz_ > 0 && config_.actor_z == ActorZ::kReplay) {
     // θ's gradient at the replay's stored z (the z the states were visited under), φ's at the fresh z; the
     // second pass leaves θ's gradient alone
     stats.actor_objective = actorPass(batch, noise, cond_b_, Backprop::kParams) + embedding_terms;

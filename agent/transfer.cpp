@@ -7,24 +7,18 @@
 
 #include "agent/checkpoint.h"
 #include "agent/distributions.h"
+#include "agent/config_check.h"
 #include "agent/learner_checkpoint.h"
 
 namespace skillspace::agent {
 
 void TransferConfig::validate() const {
-  if (method != "embedding" && method != "no-kl" && method != "task-id" && method != "flat" &&
-      method != "nlopt-search")
-    throw std::invalid_argument("config: method must be one of embedding, no-kl, task-id, flat, nlopt-search, got " +
-                                method);
-  if (hold_steps < 1) throw std::invalid_argument("config: hold_steps must be in [1, 100000], got " +
-                                                  std::to_string(hold_steps));
+  checkConfigRanges(*this, "");  // every key's range as visit declares it
   if (!(task_vector_low < task_vector_high))
     throw std::invalid_argument("config: task_vector_low must be below task_vector_high");
-  if (eval_period < 1 || env_steps < 1 || eval_episodes < 1)
-    throw std::invalid_argument("config: env_steps, eval_period and eval_episodes must be positive");
-  if (learner.variant != "flat")
-    throw std::invalid_argument("config: learner.variant must be flat (the high-level learner), got " +
-                                learner.variant);
+  if (learner.variant != Variant::kFlat)
+    throw std::invalid_argument(std::string("config: learner.variant must be flat (the high-level learner), got ") +
+                                toString(learner.variant));
   learner.validate();
   nlopt_search.validate();
 }
@@ -93,13 +87,13 @@ ObservationMap makeObservationMap(const std::vector<int>& configured, int new_si
 }
 
 EmbeddingBox transferBox(const SkillLearner& frozen, double sigmas, double task_low, double task_high) {
-  const std::string& variant = frozen.config().variant;
+  const Variant variant = frozen.config().variant;
   const int d = frozen.latentSize();
-  if (variant == "task-id") {
+  if (variant == Variant::kTaskId) {
     return {Eigen::VectorXd::Constant(d, task_low), Eigen::VectorXd::Constant(d, task_high)};
   }
-  if (variant == "flat") throw std::invalid_argument("transfer: a flat checkpoint has no latent to transfer over");
-  if (frozen.config().embedding.family == "bernoulli")
+  if (variant == Variant::kFlat) throw std::invalid_argument("transfer: a flat checkpoint has no latent to transfer over");
+  if (frozen.config().embedding.family == Family::kBernoulli)
     return {Eigen::VectorXd::Zero(d), Eigen::VectorXd::Ones(d)};
   // marginal p(z) = (1/T) Σ_t N(μ_t, σ_t²): mean = avg μ_t, var = avg(σ_t² + μ_t²) − mean²
   const Eigen::MatrixXd p = frozen.embeddingParams().cast<double>();
@@ -229,9 +223,9 @@ double frozenReturn(dynamics::Environment& env, FrozenSkill& skill, const Observ
 TransferRun::TransferRun(const TransferConfig& config, const dynamics::Environment& new_task, std::uint64_t seed)
     : config_(config) {
   config_.validate();
-  if (config_.method != "flat") {
+  if (config_.method != TransferMethod::kFlat) {
     if (config_.checkpoint.empty())
-      throw std::invalid_argument("config: transfer.checkpoint is required for method " + config_.method);
+      throw std::invalid_argument(std::string("config: transfer.checkpoint is required for method ") + toString(config_.method));
     pretrained_ = loadSkillLearner(config_.checkpoint);
   }
   setUp(new_task, seed);
@@ -241,7 +235,7 @@ TransferRun::TransferRun(const TransferConfig& config, const dynamics::Environme
                          const SkillLearner& pretrained, std::uint64_t seed)
     : config_(config) {
   config_.validate();
-  if (config_.method != "flat") pretrained_ = std::make_unique<SkillLearner>(pretrained);
+  if (config_.method != TransferMethod::kFlat) pretrained_ = std::make_unique<SkillLearner>(pretrained);
   setUp(new_task, seed);
 }
 
@@ -252,20 +246,22 @@ void TransferRun::setUp(const dynamics::Environment& new_task, std::uint64_t see
   rng_.seed(seed ^ 0x7472616e73666572ULL);
   const dynamics::EnvSpec& spec = new_task_->spec();
   LearnerConfig lc = config_.learner;
-  lc.variant = "flat";
-  if (config_.method == "flat") {
+  lc.variant = Variant::kFlat;
+  if (config_.method == TransferMethod::kFlat) {
     trainer_ = std::make_unique<Trainer>(spec, lc, seed);
     return;
   }
   const SkillLearner& pre = *pretrained_;
   const std::string where = config_.checkpoint.empty() ? "the pre-trained learner" : "checkpoint '" + config_.checkpoint + "'";
-  const std::string& variant = pre.config().variant;
-  const bool ok = config_.method == "nlopt-search" ? variant != "flat" : variant == config_.method;
+  const Variant variant = pre.config().variant;
+  const bool ok = config_.method == TransferMethod::kNloptSearch ? variant != Variant::kFlat
+                                                                 : variant == pretrainVariant(config_.method);
   if (!ok)
-    throw std::invalid_argument("transfer: method " + config_.method + " needs a learner pre-trained with variant " +
-                                (config_.method == "nlopt-search" ? std::string("embedding, no-kl or task-id")
-                                                                  : config_.method) +
-                                ", " + where + " has variant " + variant);
+    throw std::invalid_argument(std::string("transfer: method ") + toString(config_.method) +
+                                " needs a learner pre-trained with variant " +
+                                (config_.method == TransferMethod::kNloptSearch ? std::string("embedding, no-kl or task-id")
+                                                                                : toString(pretrainVariant(config_.method))) +
+                                ", " + where + " has variant " + toString(variant));
   if (pre.actionSize() != spec.action_size)
     throw std::invalid_argument("transfer: action size is " + std::to_string(pre.actionSize()) + " in " + where +
                                 ", expected " + std::to_string(spec.action_size) + " (the new task's)");
@@ -279,7 +275,7 @@ void TransferRun::setUp(const dynamics::Environment& new_task, std::uint64_t see
     throw std::invalid_argument(std::string(e.what()) + " [" + where + "]");
   }
   box_ = transferBox(pre, config_.box_sigmas, config_.task_vector_low, config_.task_vector_high);
-  if (config_.method == "nlopt-search") {
+  if (config_.method == TransferMethod::kNloptSearch) {
     eval_env_ = std::make_unique<TransferEnvironment>(*new_task_, FrozenSkill(pre), map_, box_, 1);
     return;
   }
@@ -297,7 +293,7 @@ std::int64_t TransferRun::lowSteps() const {
 
 double TransferRun::evaluate(Rng& rng) {
   const int E = config_.eval_episodes;
-  if (config_.method == "nlopt-search") {
+  if (config_.method == TransferMethod::kNloptSearch) {
     if (!search_) throw std::logic_error("TransferRun::evaluate: run() the search first");
     EpisodeSeeds seeds(E);
     for (auto& s : seeds) s = rng();
@@ -319,7 +315,7 @@ TransferResult TransferRun::run(const TransferCurveCallback& on_point, const Pro
     res.curve.push_back({steps, ret});
     if (on_point) on_point(res.curve.back());
   };
-  if (config_.method == "nlopt-search") {
+  if (config_.method == TransferMethod::kNloptSearch) {
     FrozenSkill skill(*pretrained_);
     std::int64_t steps = 0;
     double best = -std::numeric_limits<double>::infinity();
@@ -361,7 +357,7 @@ TransferResult TransferRun::run(const TransferCurveCallback& on_point, const Pro
 }
 
 TransferTrace TransferRun::traceEpisode(Rng& rng) {
-  if (config_.method == "flat") {
+  if (config_.method == TransferMethod::kFlat) {
     ActOptions opt;
     opt.mean_action = config_.eval_mean_action;
     const EpisodeResult r = trainer_->runEpisode(*new_task_, 0, rng, opt);
@@ -373,7 +369,7 @@ TransferTrace TransferRun::traceEpisode(Rng& rng) {
     return t;
   }
   eval_env_->setRecording(true);
-  if (config_.method == "nlopt-search") {
+  if (config_.method == TransferMethod::kNloptSearch) {
     if (!search_) throw std::logic_error("TransferRun::traceEpisode: run() the search first");
     const int d = static_cast<int>(box_.lower.size());
     const int S = static_cast<int>(search_->best.size() / d);

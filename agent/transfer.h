@@ -22,7 +22,7 @@
 // (tests/transfer_test.cpp compares the weights bit for bit).
 //
 // Usage:
-//   TransferConfig tc;  tc.method = "embedding";  tc.checkpoint = "pre/checkpoint.bin";
+//   TransferConfig tc;  tc.method = TransferMethod::kEmbedding;  tc.checkpoint = "pre/checkpoint.bin";
 //   TransferRun run(tc, new_task_env, seed);           // refuses a checkpoint that does not fit the task
 //   TransferResult res = run.run([](const TransferCurvePoint& p) { ... });
 //   TransferTrace tr = run.traceEpisode(rng);          // z per low-level step, observations, rewards
@@ -47,9 +47,39 @@
 
 namespace skillspace::agent {
 
+// The transfer methods above.
+enum class TransferMethod { kEmbedding, kNoKl, kTaskId, kFlat, kNloptSearch };
+
+}  // namespace skillspace::agent
+
+namespace skillspace {
+template <>
+struct ChoiceNames<agent::TransferMethod> {
+  static constexpr Choice<agent::TransferMethod> table[] = {{agent::TransferMethod::kEmbedding, "embedding"},
+                                                            {agent::TransferMethod::kNoKl, "no-kl"},
+                                                            {agent::TransferMethod::kTaskId, "task-id"},
+                                                            {agent::TransferMethod::kFlat, "flat"},
+                                                            {agent::TransferMethod::kNloptSearch, "nlopt-search"}};
+};
+}  // namespace skillspace
+
+namespace skillspace::agent {
+
+// The variant a method's pre-trained learner has (nlopt-search: embedding; flat: none, kFlat).
+inline Variant pretrainVariant(TransferMethod m) {
+  switch (m) {
+    case TransferMethod::kEmbedding:
+    case TransferMethod::kNloptSearch: return Variant::kEmbedding;
+    case TransferMethod::kNoKl: return Variant::kNoKl;
+    case TransferMethod::kTaskId: return Variant::kTaskId;
+    case TransferMethod::kFlat: break;
+  }
+  return Variant::kFlat;
+}
+
 // transfer.* keys.
 struct TransferConfig {
-  std::string method = "embedding";  // embedding | no-kl | task-id | flat | nlopt-search
+  TransferMethod method = TransferMethod::kEmbedding;  // embedding | no-kl | task-id | flat | nlopt-search
   std::string checkpoint;            // the pre-trained learner checkpoint (all methods but flat)
   int hold_steps = 1;                // K_h: low-level steps each high-level z is held
   double box_sigmas = 3.0;           // embedding/no-kl: z ∈ marginal mean ± box_sigmas·σ per dimension
@@ -68,13 +98,13 @@ struct TransferConfig {
   EmbeddingSearchConfig nlopt_search;
 
   TransferConfig() {
-    learner.variant = "flat";
+    learner.variant = Variant::kFlat;
     learner.alpha3 = 1e-2;  // α3^h
   }
 
   template <class V>
   void visit(V& v) {
-    v.field("method", method, {"embedding", "no-kl", "task-id", "flat", "nlopt-search"});
+    v.field("method", method);
     v.field("checkpoint", checkpoint);
     v.field("hold_steps", hold_steps, 1, 100000);
     v.field("box_sigmas", box_sigmas, 1e-3, 100.0);

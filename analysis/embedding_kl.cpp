@@ -8,7 +8,7 @@
 namespace skillspace::analysis {
 
 int EmbeddingParams::taskCount() const {
-  return static_cast<int>(family == "bernoulli" ? logits.cols() : mean.cols());
+  return static_cast<int>(family == agent::Family::kBernoulli ? logits.cols() : mean.cols());
 }
 
 Eigen::MatrixXd calcKlMatrix(const EmbeddingParams& p) {
@@ -18,12 +18,10 @@ Eigen::MatrixXd calcKlMatrix(const EmbeddingParams& p) {
   for (int i = 0; i < T; ++i)
     for (int j = 0; j < T; ++j) {
       if (i == j) continue;
-      if (p.family == "gaussian") {
+      if (p.family == agent::Family::kGaussian) {
         agent::DiagGaussian<double>::kl(p.mean.col(i), p.log_std.col(i), p.mean.col(j), p.log_std.col(j), kl);
-      } else if (p.family == "bernoulli") {
-        agent::Bernoulli<double>::kl(p.logits.col(i), p.logits.col(j), kl);
       } else {
-        throw std::invalid_argument("calcKlMatrix: unknown family \"" + p.family + "\"");
+        agent::Bernoulli<double>::kl(p.logits.col(i), p.logits.col(j), kl);
       }
       K(i, j) = kl(0);
     }
@@ -59,8 +57,7 @@ int countSkills(const Eigen::MatrixXd& kl, double threshold) {
 }
 
 Eigen::MatrixXd calcEmbeddingStd(const EmbeddingParams& p) {
-  if (p.family == "gaussian") return p.log_std.array().exp().matrix();
-  if (p.family != "bernoulli") throw std::invalid_argument("calcEmbeddingStd: unknown family " + p.family);
+  if (p.family == agent::Family::kGaussian) return p.log_std.array().exp().matrix();
   // p = σ(ℓ), std = √(p (1 − p)) = √(σ(ℓ) σ(−ℓ))
   const Eigen::ArrayXXd l = p.logits.array();
   const Eigen::ArrayXXd prob = 1.0 / (1.0 + (-l).exp());

@@ -7,11 +7,13 @@
 #include <string>
 #include <vector>
 
+#include "agent/learner_config.h"
+
 namespace skillspace::analysis {
 
 // The parameters of p_φ(z|t) for every task: one column per task.
 struct EmbeddingParams {
-  std::string family;       // "gaussian" | "bernoulli"
+  agent::Family family = agent::Family::kGaussian;
   Eigen::MatrixXd mean;     // gaussian: d × T means
   Eigen::MatrixXd log_std;  // gaussian: d × T log standard deviations (already clamped)
   Eigen::MatrixXd logits;   // bernoulli: d × T logits

@@ -84,6 +84,35 @@ void TomlReader::field(const char* key, std::string& value, std::initializer_lis
   value = v;
 }
 
+bool TomlReader::choiceField(const char* key, std::string& value, const std::string& choices,
+                             bool (*valid)(const std::string&)) {
+  const toml::node* n = claim(key);
+  if (!n) return false;
+  const std::string what = join(key) + " must be one of " + choices;
+  if (!n->is_string()) throw ConfigError(what + ", got " + describe(*n));
+  const std::string v = n->as_string()->get();
+  if (!valid(v)) throw ConfigError(what + ", got \"" + v + "\"");
+  value = v;
+  return true;
+}
+
+bool TomlReader::choiceArrayField(const char* key, std::vector<std::string>& value, const std::string& choices,
+                                  bool (*valid)(const std::string&)) {
+  const toml::node* n = claim(key);
+  if (!n) return false;
+  const std::string what = join(key) + " must be an array of strings from " + choices;
+  if (!n->is_array()) throw ConfigError(what + ", got " + describe(*n));
+  std::vector<std::string> out;
+  for (const toml::node& e : *n->as_array()) {
+    if (!e.is_string()) throw ConfigError(what + ", got an element " + describe(e));
+    const std::string v = e.as_string()->get();
+    if (!valid(v)) throw ConfigError(what + ", got an element \"" + v + "\"");
+    out.push_back(v);
+  }
+  value = std::move(out);
+  return true;
+}
+
 void TomlReader::field(const char* key, std::string& value) {
   const toml::node* n = claim(key);
   if (!n) return;

@@ -4,7 +4,8 @@
 //   template <class V> void visit(V& v) {
 //     v.field("batch_size", batch_size, 1, 4096);          // int or double, inclusive range
 //     v.field("use_target", use_target);                    // bool
-//     v.field("family", family, {"gaussian", "bernoulli"}); // string with allowed choices
+//     v.field("family", family);                            // an enum with a name table (dynamics/choice.h)
+//     v.field("mode", mode, {"a", "b"});                    // string with allowed choices
 //     v.field("goals", goals, -10.0, 10.0);                 // std::vector<double|int>, element range
 //     v.section("retrace", retrace);                        // a nested struct with its own visit
 //   }
@@ -21,6 +22,8 @@
 #include <vector>
 
 #include <toml++/toml.h>
+
+#include "dynamics/choice.h"
 
 namespace skillspace::experiments {
 
@@ -56,6 +59,21 @@ class TomlReader {
   void field(const char* key, std::vector<double>& value, double lo, double hi);
   void field(const char* key, std::vector<int>& value, int lo, int hi);
   void field(const char* key, std::vector<std::string>& value, std::initializer_list<const char*> choices);
+  // An enum with a name table (dynamics/choice.h), and an array of them.
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* key, E& value) {
+    std::string name;
+    if (!choiceField(key, name, choiceList<E>(), [](const std::string& n) { E e; return fromString(n, e); })) return;
+    fromString(name, value);
+  }
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* key, std::vector<E>& value) {
+    std::vector<std::string> names;
+    if (!choiceArrayField(key, names, choiceList<E>(), [](const std::string& n) { E e; return fromString(n, e); }))
+      return;
+    value.clear();
+    for (const auto& n : names) value.push_back(parseChoice<E>(n, key));
+  }
 
   template <class S>
   void section(const char* key, S& sub) {
@@ -80,6 +98,10 @@ class TomlReader {
  private:
   std::string join(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
   const toml::node* claim(const char* key);
+  // A string (or array of strings) that `valid` accepts; false when the key is absent.
+  bool choiceField(const char* key, std::string& value, const std::string& choices, bool (*valid)(const std::string&));
+  bool choiceArrayField(const char* key, std::vector<std::string>& value, const std::string& choices,
+                        bool (*valid)(const std::string&));
   const toml::table& table_;
   std::string prefix_;
   std::set<std::string> seen_;
@@ -97,6 +119,16 @@ class TomlWriter {
   void field(const char* key, const std::vector<double>& value, double, double);
   void field(const char* key, const std::vector<int>& value, int, int);
   void field(const char* key, const std::vector<std::string>& value, std::initializer_list<const char*>);
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* key, E value) {
+    put(key, quote(toString(value)));
+  }
+  template <class E, std::enable_if_t<IsChoice<E>::value, int> = 0>
+  void field(const char* key, const std::vector<E>& value) {
+    std::vector<std::string> names;
+    for (E e : value) names.push_back(toString(e));
+    field(key, names, {});
+  }
   template <class S>
   void section(const char* key, S& sub) {
     TomlWriter writer;

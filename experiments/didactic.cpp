@@ -28,11 +28,15 @@ void DidacticConfig::validate() const {
   for (const auto& v : variants) learnerFor(v).validate();
 }
 
-agent::LearnerConfig DidacticConfig::learnerFor(const std::string& variant) const {
+agent::LearnerConfig DidacticConfig::learnerFor(DidacticVariant variant) const {
   agent::LearnerConfig c = learner;
-  if (variant == "bernoulli" || variant == "gaussian") c.embedding.family = variant;
-  else if (variant == "regularized") c.variant = "embedding";
-  else if (variant == "unregularized") c.variant = "no-kl";
+  switch (variant) {
+    case DidacticVariant::kBernoulli: c.embedding.family = agent::Family::kBernoulli; break;
+    case DidacticVariant::kGaussian: c.embedding.family = agent::Family::kGaussian; break;
+    case DidacticVariant::kRegularized: c.variant = agent::Variant::kEmbedding; break;
+    case DidacticVariant::kUnregularized: c.variant = agent::Variant::kNoKl; break;
+    case DidacticVariant::kEmbedding: break;
+  }
   return c;
 }
 
@@ -71,7 +75,7 @@ CsvSchema didacticSchema(int dz) {
 // own rows of summary.md and its own figures.
 class Didactic : public ConfiguredStudy<DidacticConfig> {
  public:
-  Didactic(const char* name, const char* description, const char* task_set, std::vector<std::string> variants)
+  Didactic(const char* name, const char* description, const char* task_set, std::vector<DidacticVariant> variants)
       : name_(name), description_(description), task_set_(task_set), variants_(std::move(variants)) {
     applyStudyDefaults();
   }
@@ -100,17 +104,17 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
 
     // The units in their fixed order (the order of the CSV rows): variant × seed.
     std::vector<UnitSpec> specs;
-    std::vector<std::string> unit_variant;
-    for (const auto& variant : c.variants)
+    std::vector<DidacticVariant> unit_variant;
+    for (DidacticVariant variant : c.variants)
       for (int seed : ctx.seeds) {
-        specs.push_back({variant + "-seed" + std::to_string(seed), seed, c.env_steps});
+        specs.push_back({toString(variant) + std::string("-seed") + std::to_string(seed), seed, c.env_steps});
         unit_variant.push_back(variant);
       }
     UnitRunner runner(ctx, name(), schema, resolvedConfig(), specs);
     runner.run([&](Unit& unit) {
-      const std::string& variant = unit_variant[unit.index()];
+      const std::string variant = toString(unit_variant[unit.index()]);
       const int seed = unit.seed();
-      const agent::LearnerConfig lc = unit.learnerConfig(c.learnerFor(variant));
+      const agent::LearnerConfig lc = unit.learnerConfig(c.learnerFor(unit_variant[unit.index()]));
       UnitRows& out = unit.rows();
       dynamics::PointMass env(c.env), eval_env(c.env);
       agent::Trainer trainer(env.spec(), lc, static_cast<std::uint64_t>(seed));
@@ -187,7 +191,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     p.family = learner.config().embedding.family;
     const Eigen::MatrixXd m = learner.embeddingParams().cast<double>();
     const int d = learner.zSize();
-    if (p.family == "gaussian") {
+    if (p.family == agent::Family::kGaussian) {
       p.mean = m.topRows(d);
       p.log_std = m.bottomRows(d);
     } else {
@@ -245,7 +249,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
   }
 
   std::string name_, description_, task_set_;
-  std::vector<std::string> variants_;
+  std::vector<DidacticVariant> variants_;
 };
 
 double num(const std::string& s) { return std::stod(s); }
@@ -275,7 +279,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       if (steps > l.first) l = {steps, {}};  // keep the last evaluation only (steps ≥ 0, l starts at 0)
       if (steps == l.first) l.second.push_back(num(r[cr]));
     }
-    for (const auto& v : c.variants) {
+    for (const auto& v : c.variantNames()) {
       std::vector<double> per_seed;
       for (const auto& [seed, l] : last[v]) {
         double s = 0;
@@ -287,7 +291,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     }
     // Per task: the final return, mean over seeds (the last evaluation of each seed)
     const auto ct = ret.column("task");
-    for (const auto& v : c.variants) {
+    for (const auto& v : c.variantNames()) {
       std::map<std::string, double> last_steps;  // seed -> last evaluation step
       for (const auto& r : ret.rows)
         if (r[cv] == v) last_steps[r[cs]] = std::max(last_steps[r[cs]], num(r[ce]));
@@ -330,7 +334,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
   auto col = [&](const std::string& file, const std::string& column) { return "$" + std::to_string(csvColumn(schema, file, column)); };
   const std::string T = "trajectories.csv", R = "returns.csv";
-  for (const auto& v : c.variants) {
+  for (const auto& v : c.variantNames()) {
     std::ostringstream g;
     // One line per rollout (a plot per rollout index, so consecutive rollouts are not joined).
     const int rollouts = c.eval_rollouts * dynamics::PointMass(c.env).spec().task_count;
@@ -351,8 +355,8 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
       << "set xlabel 'environment steps'\nset ylabel 'return'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
       g << (i ? ", " : "") << "'" << R << "' skip 1 using " << csvColumn(schema, R, "env_steps") << ":(strcol("
-        << csvColumn(schema, R, "variant") << ") eq '" << c.variants[i] << "' ? " << col(R, "return_mean")
-        << " : 1/0) smooth unique with linespoints title '" << c.variants[i] << "'";
+        << csvColumn(schema, R, "variant") << ") eq '" << c.variantNames()[i] << "' ? " << col(R, "return_mean")
+        << " : 1/0) smooth unique with linespoints title '" << c.variantNames()[i] << "'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "returns", g.str())) written.push_back(f);
   }
@@ -366,11 +370,11 @@ class Multigoal final : public Didactic {
  public:
   Multigoal()
       : Didactic("multigoal", "section 6.1, Fig. 2 left/middle: one task, four goals; Bernoulli vs Gaussian embedding",
-                 "multigoal", {"bernoulli", "gaussian"}) {}
+                 "multigoal", {DidacticVariant::kBernoulli, DidacticVariant::kGaussian}) {}
 
  protected:
   void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
-    for (const auto& v : c.variants) {
+    for (const auto& v : c.variantNames()) {
       std::vector<double> x;
       for (const auto& [seed, n] : goalsCoveredPerSeed(dir, v, c.coverage_min_fraction)) x.push_back(n);
       const auto a = analysis::aggregate(x);
@@ -389,7 +393,7 @@ class DuplicateTasks final : public Didactic {
   DuplicateTasks()
       : Didactic("duplicate-tasks",
                  "section 6.1, Fig. 2 right: four tasks, tasks 1 and 3 identical; KL between embeddings", "duplicate",
-                 {"embedding"}) {}
+                 {DidacticVariant::kEmbedding}) {}
 
  protected:
   void studyRows(const std::filesystem::path& dir, const DidacticConfig&, std::ostream& md) const override {
@@ -447,14 +451,14 @@ class TwoGoal final : public Didactic {
   TwoGoal()
       : Didactic("two-goal",
                  "appendix A.6, Fig. 5: two goals, 3-D Gaussian z, with vs without the inference regularizer",
-                 "two-goal", {"regularized", "unregularized"}) {}
+                 "two-goal", {DidacticVariant::kRegularized, DidacticVariant::kUnregularized}) {}
 
  protected:
   void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
     for (const char* column : {"abs_error_scaled", "abs_error"}) {
       const bool scaled = std::string(column) == "abs_error_scaled";
       std::map<std::string, std::map<std::string, double>> per_seed;
-      for (const auto& v : c.variants) {
+      for (const auto& v : c.variantNames()) {
         per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
         std::vector<double> x;
         std::ostringstream list;
@@ -497,8 +501,8 @@ class TwoGoal final : public Didactic {
       << "set xlabel 'step'\nset ylabel '|E_q[z|a,s^H] - z|'\nplot ";
     for (std::size_t i = 0; i < c.variants.size(); ++i)
       g << (i ? ", " : "") << "'" << E << "' skip 1 using " << csvColumn(schema, E, "step") << ":(strcol("
-        << csvColumn(schema, E, "variant") << ") eq '" << c.variants[i] << "' ? " << col(E, "abs_error")
-        << " : 1/0) smooth unique with lines lw 2 title '" << c.variants[i] << "'";
+        << csvColumn(schema, E, "variant") << ") eq '" << c.variantNames()[i] << "' ? " << col(E, "abs_error")
+        << " : 1/0) smooth unique with lines lw 2 title '" << c.variantNames()[i] << "'";
     g << "\n";
     for (const auto& f : reports::renderFigure(dir, "inference_error", g.str())) written.push_back(f);
   }

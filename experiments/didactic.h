@@ -18,12 +18,32 @@
 
 namespace skillspace::experiments {
 
+// A didactic study's variants: bernoulli | gaussian set learner.embedding.family; regularized |
+// unregularized set learner.variant embedding | no-kl; embedding runs the learner section as written.
+enum class DidacticVariant { kBernoulli, kGaussian, kRegularized, kUnregularized, kEmbedding };
+
+}  // namespace skillspace::experiments
+
+namespace skillspace {
+template <>
+struct ChoiceNames<experiments::DidacticVariant> {
+  static constexpr Choice<experiments::DidacticVariant> table[] = {
+      {experiments::DidacticVariant::kBernoulli, "bernoulli"},
+      {experiments::DidacticVariant::kGaussian, "gaussian"},
+      {experiments::DidacticVariant::kRegularized, "regularized"},
+      {experiments::DidacticVariant::kUnregularized, "unregularized"},
+      {experiments::DidacticVariant::kEmbedding, "embedding"}};
+};
+}  // namespace skillspace
+
+namespace skillspace::experiments {
+
 struct DidacticConfig {
   std::string study = "multigoal";
   std::vector<int> seeds = {0, 1, 2};
   // bernoulli | gaussian: learner.embedding.family; regularized | unregularized: learner.variant
   // embedding | no-kl; embedding: the learner section as written.
-  std::vector<std::string> variants = {"bernoulli", "gaussian"};
+  std::vector<DidacticVariant> variants = {DidacticVariant::kBernoulli, DidacticVariant::kGaussian};
   int env_steps = 20000;       // training budget per run (environment steps)
   int eval_period = 5000;      // environment steps between evaluations
   int eval_episodes = 10;      // per task and evaluation (z ~ p(z|t), sampled actions)
@@ -38,7 +58,7 @@ struct DidacticConfig {
   void visit(V& v) {
     v.field("study", study, {"multigoal", "duplicate-tasks", "two-goal"});
     v.field("seeds", seeds, 0, 1000000);
-    v.field("variants", variants, {"bernoulli", "gaussian", "regularized", "unregularized", "embedding"});
+    v.field("variants", variants);
     v.field("env_steps", env_steps, 1, 100000000);
     v.field("eval_period", eval_period, 1, 100000000);
     v.field("eval_episodes", eval_episodes, 1, 100000);
@@ -51,7 +71,13 @@ struct DidacticConfig {
   }
   void validate() const;
   // The learner config of one variant.
-  agent::LearnerConfig learnerFor(const std::string& variant) const;
+  agent::LearnerConfig learnerFor(DidacticVariant variant) const;
+  // The variants' names, as the CSV column `variant` holds them.
+  std::vector<std::string> variantNames() const {
+    std::vector<std::string> names;
+    for (DidacticVariant v : variants) names.push_back(toString(v));
+    return names;
+  }
 };
 
 std::unique_ptr<Study> makeDidacticStudy(const std::string& name);

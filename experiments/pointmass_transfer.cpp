@@ -27,14 +27,6 @@ void PointMassTransferConfig::validate() const {
 
 namespace {
 
-// The pre-training variant a transfer method needs ("" for flat).
-std::string pretrainVariant(const std::string& method) {
-  if (method == "embedding" || method == "nlopt-search") return "embedding";
-  if (method == "no-kl") return "no-kl";
-  if (method == "task-id") return "task-id";
-  return "";
-}
-
 class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> {
  public:
   std::string name() const override { return "pointmass-transfer"; }
@@ -48,9 +40,9 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
   // units at once: every pre-training, then every transfer.
   void run(RunContext& ctx) override {
     const auto& c = config_;
-    std::set<std::string> variants;
-    for (const auto& m : c.methods)
-      if (!pretrainVariant(m).empty()) variants.insert(pretrainVariant(m));
+    std::set<agent::Variant> variants;  // the pre-trainings the methods need, in the enum's order
+    for (const auto m : c.methods)
+      if (agent::pretrainVariant(m) != agent::Variant::kFlat) variants.insert(agent::pretrainVariant(m));
     std::vector<std::string> zh = {"study", "task", "method", "seed", "step"};
     for (int k = 0; k < 4; ++k) zh.push_back("z" + std::to_string(k));  // z (d ≤ 4) or task vector (T = 4)
     for (const char* h : {"x", "y", "reward"}) zh.push_back(h);
@@ -64,33 +56,35 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     // transfers. They run in two phases, each up to --jobs units at once: every pre-training, then every
     // transfer (so a transfer starts after its seed's pre-trainings are done).
     struct Job {
-      std::string variant, task, method;  // a pre-training has a variant, a transfer a task and method
+      agent::Variant variant;  // a pre-training's (a transfer's: kFlat)
+      std::string task;        // a transfer's task and method
+      agent::TransferMethod method;
     };
     std::vector<UnitSpec> specs;
     std::vector<Job> jobs;
     std::vector<std::size_t> pretrainings, transfers;
     for (int seed : ctx.seeds) {
       const std::string s = "-seed" + std::to_string(seed);
-      for (const auto& variant : variants) {
+      for (const auto variant : variants) {
         pretrainings.push_back(specs.size());
-        specs.push_back({"pretrain-" + variant + s, seed, c.pretrain_steps});
-        jobs.push_back({variant, "", ""});
+        specs.push_back({"pretrain-" + std::string(toString(variant)) + s, seed, c.pretrain_steps});
+        jobs.push_back({variant, "", agent::TransferMethod::kFlat});
       }
       for (const auto& task : c.tasks)
-        for (const auto& method : c.methods) {
+        for (const auto method : c.methods) {
           transfers.push_back(specs.size());
-          specs.push_back({"transfer-" + task + "-" + method + s, seed, c.transfer.env_steps});
-          jobs.push_back({"", task, method});
+          specs.push_back({"transfer-" + task + "-" + toString(method) + s, seed, c.transfer.env_steps});
+          jobs.push_back({agent::Variant::kFlat, task, method});
         }
     }
     UnitRunner runner(ctx, name(), schema, resolvedConfig(), specs);
-    auto checkpointPath = [&](const std::string& variant, int seed) {
-      return ctx.dir / "checkpoints" / (variant + "-seed" + std::to_string(seed) + ".ckpt");
+    auto checkpointPath = [&](agent::Variant variant, int seed) {
+      return ctx.dir / "checkpoints" / (toString(variant) + std::string("-seed") + std::to_string(seed) + ".ckpt");
     };
     // A finished pre-training's learner comes from its checkpoints/ file: read them all before running
     // anything, so that a corrupt one is refused (exit 2) before any work. The others fill their slots (made
     // here) as their pre-training finishes.
-    std::map<std::pair<std::string, int>, std::unique_ptr<agent::SkillLearner>> finished;
+    std::map<std::pair<agent::Variant, int>, std::unique_ptr<agent::SkillLearner>> finished;
     for (std::size_t u : pretrainings) {
       const auto key = std::make_pair(jobs[u].variant, specs[u].seed);
       const auto path = checkpointPath(key.first, key.second);
@@ -110,7 +104,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     pre_env_config.task_set = "four-directions";
     runner.run(
         [&](Unit& unit) {
-          const std::string& variant = jobs[unit.index()].variant;
+          const agent::Variant variant = jobs[unit.index()].variant;
           const int seed = unit.seed();
           dynamics::PointMass env(pre_env_config), eval_env(pre_env_config);
           agent::LearnerConfig lc = c.pretrain;
@@ -121,7 +115,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
           for (int task = 0; task < env.spec().task_count; ++task) {
             double r = 0;
             for (int e = 0; e < 10; ++e) r += trainer.runEpisode(eval_env, task, eval_rng).episode_return;
-            unit.rows().row("pretrain.csv", {name(), variant, (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
+            unit.rows().row("pretrain.csv", {name(), toString(variant), (long long)seed, (long long)trainer.envSteps(), (long long)task, r / 10});
           }
           const auto path = checkpointPath(variant, seed);
           agent::saveTrainerCheckpoint(trainer, path, false);
@@ -137,10 +131,11 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
           dynamics::PointMassConfig env_config = c.env;
           env_config.task_set = job.task;
           const dynamics::PointMass new_task(env_config);
-          const std::string variant = pretrainVariant(job.method);
-          const agent::SkillLearner* pretrained = variant.empty() ? nullptr : finished.at({variant, unit.seed()}).get();
+          const agent::Variant variant = agent::pretrainVariant(job.method);
+          const agent::SkillLearner* pretrained =
+              variant == agent::Variant::kFlat ? nullptr : finished.at({variant, unit.seed()}).get();
           std::unique_lock<std::mutex> lock(nlopt_mutex, std::defer_lock);
-          if (job.method == "nlopt-search") lock.lock();
+          if (job.method == agent::TransferMethod::kNloptSearch) lock.lock();
           transferUnit(job.task, job.method, new_task, pretrained, unit);
         },
         transfers);
@@ -176,7 +171,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     agg << reports::csvLine(std::vector<reports::CsvValue>(aggregate_schema[0].second.begin(), aggregate_schema[0].second.end()));
     char buf[512];
     for (const auto& task : c.tasks)
-      for (const auto& method : c.methods) {
+      for (const auto m : c.methods) {
+        const std::string method = toString(m);
         auto it = curves.find({task, method});
         if (it == curves.end()) continue;
         std::vector<double> finals, reach;
@@ -213,7 +209,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
       int i = 0;
       // columns by name (csvColumn), as gnuplot's $N
       auto col = [&](const char* column) { return std::to_string(csvColumn(aggregate_schema, A, column)); };
-      for (const auto& method : c.methods) {
+      for (const auto m : c.methods) {
+        const std::string method = toString(m);
         const std::string sel = "(strcol(" + col("task") + ") eq '" + task + "' && strcol(" + col("method") + ") eq '" + method + "' ? ";
         const std::string x = "'" + A + "' skip 1 using " + col("env_steps") + ":";
         g << (i ? ", " : "") << x << sel << "$" << col("ci_low") << " : 1/0):" << sel << "$" << col("ci_high")
@@ -230,13 +227,14 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
  private:
   // One transfer run from its start: its learning curve, search result and trace into `out`.
   // `pretrained`: the learner of the method's pre-training variant (nullptr for flat).
-  void transferUnit(const std::string& task, const std::string& method, const dynamics::PointMass& new_task,
+  void transferUnit(const std::string& task, agent::TransferMethod m, const dynamics::PointMass& new_task,
                     const agent::SkillLearner* pretrained, Unit& unit) const {
     const auto& c = config_;
     const int seed = unit.seed();
     UnitRows& out = unit.rows();
     agent::TransferConfig tc = c.transfer;
-    tc.method = method;
+    tc.method = m;
+    const std::string method = toString(m);
     std::unique_ptr<agent::TransferRun> run;
     if (!pretrained) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
     else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained, static_cast<std::uint64_t>(seed));

@@ -23,7 +23,9 @@ struct PointMassTransferConfig {
   int pretrain_steps = 20000;  // environment steps of each pre-training run (four-directions)
   int checkpoint_period = 5000;  // environment steps of pre-training between checkpoints (--resume)
   std::vector<std::string> tasks = {"diagonal", "sequence"};
-  std::vector<std::string> methods = {"embedding", "no-kl", "task-id", "flat", "nlopt-search"};
+  std::vector<agent::TransferMethod> methods = {agent::TransferMethod::kEmbedding, agent::TransferMethod::kNoKl,
+                                                agent::TransferMethod::kTaskId, agent::TransferMethod::kFlat,
+                                                agent::TransferMethod::kNloptSearch};
   double target_return = 10.0;  // "environment steps to reach a fixed return": the first evaluation ≥ this
   dynamics::PointMassConfig env;   // task_set is replaced: four-directions, then each task
   agent::LearnerConfig pretrain;   // variant replaced per method (embedding, no-kl, task-id)
@@ -36,7 +38,7 @@ struct PointMassTransferConfig {
     v.field("pretrain_steps", pretrain_steps, 1, 100000000);
     v.field("checkpoint_period", checkpoint_period, 1, 100000000);
     v.field("tasks", tasks, {"diagonal", "sequence"});
-    v.field("methods", methods, {"embedding", "no-kl", "task-id", "flat", "nlopt-search"});
+    v.field("methods", methods);
     v.field("target_return", target_return, -1e9, 1e9);
     v.section("env", env);
     v.section("pretrain", pretrain);

@@ -14,7 +14,7 @@ using namespace skillspace::analysis;
 
 TEST(EmbeddingKl, GaussianMatrixMatchesMonteCarlo) {
   EmbeddingParams p;
-  p.family = "gaussian";
+  p.family = skillspace::agent::Family::kGaussian;
   p.mean = Eigen::MatrixXd(2, 3);
   p.mean << 0.0, 1.0, 0.1, 0.5, -0.5, 0.4;
   p.log_std = Eigen::MatrixXd(2, 3);
@@ -47,7 +47,7 @@ TEST(EmbeddingKl, GaussianMatrixMatchesMonteCarlo) {
 
 TEST(EmbeddingKl, BernoulliMatrixMatchesEnumeration) {
   EmbeddingParams p;
-  p.family = "bernoulli";
+  p.family = skillspace::agent::Family::kBernoulli;
   p.logits = Eigen::MatrixXd(2, 2);
   p.logits << 2.0, -1.0, 0.5, 0.3;
   const Eigen::MatrixXd K = calcKlMatrix(p);

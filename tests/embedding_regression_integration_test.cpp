@@ -29,8 +29,8 @@ TEST(EmbeddingRegression, FourDirectionsKeepsTheGaussianMeansAnchoredAndNoParame
   env_config.task_set = "four-directions";
   dynamics::PointMass env(env_config);
   agent::LearnerConfig lc = c.pretrain;
-  lc.variant = "embedding";
-  ASSERT_EQ(lc.embedding.family, "gaussian");
+  lc.variant = skillspace::agent::Variant::kEmbedding;
+  ASSERT_EQ(lc.embedding.family, skillspace::agent::Family::kGaussian);
   agent::Trainer trainer(env.spec(), lc, 0);
   // 5,000 steps: (5000 − 1000 warm-up) × replay_ratio updates (2,000 at the old 0.5, 4,000 at today's 1.0), past
   // the 1,500 where the old config crosses 3

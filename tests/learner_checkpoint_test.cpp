@@ -311,7 +311,7 @@ TEST(LearnerCheckpoint, ABernoulliEmbeddingResumesBitForBit) {
   const fs::path dir = tempDir("bernoulli");
   dynamics::PointMass env(twoGoal());
   LearnerConfig c = smallConfig();
-  c.embedding.family = "bernoulli";
+  c.embedding.family = Family::kBernoulli;
   Trainer s(env.spec(), c, 8);
   s.train(env, kFull);
   {

@@ -87,8 +87,8 @@ struct GradFixture {
 
   explicit GradFixture(const std::string& family, const std::string& variant = "embedding",
                        const std::function<void(LearnerConfig&)>& adjust = {}) {
-    config.variant = variant;
-    config.embedding.family = family;
+    config.variant = parseChoice<Variant>(variant, "variant");
+    config.embedding.family = parseChoice<Family>(family, "family");
     config.embedding.z_size = 2;
     config.embedding.straight_through = false;  // the smooth Concrete surrogate, so differences exist
     config.embedding.temperature = 0.7;
@@ -197,7 +197,7 @@ TEST(SkillLearnerGradients, PriorKlAnchorPullsTheGaussianMeanToZeroAndItsObjecti
 TEST(SkillLearnerGradients, ActorAtTheReplayZMatchesFiniteDifferencesOfBothObjectives) {
   // actor_z = replay: θ ascends the objective at the replay's stored z, φ the one at a fresh z.
   for (const std::string family : {"gaussian", "bernoulli"}) {
-    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.actor_z = "replay"; });
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.actor_z = ActorZ::kReplay; });
     EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
     EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kEmbedding, f.batch, f.noise), 1e-5) << family;
     // the two objectives differ (the stored z is not the fresh one), and the fresh one is the default's
@@ -214,7 +214,7 @@ TEST(SkillLearner, MutualInformationRewardSubtractsAlpha2LogPFromTheAugmentedRew
   // networks the mean r̂ differs by exactly −α2 mean log p(z|t).
   for (const std::string family : {"gaussian", "bernoulli"}) {
     GradFixture a(family);
-    GradFixture b(family, "embedding", [](LearnerConfig& c) { c.inference_reward = "mutual-information"; });
+    GradFixture b(family, "embedding", [](LearnerConfig& c) { c.inference_reward = InferenceReward::kMutualInformation; });
     const UpdateStats sa = a.learner->computeGradients(a.batch, a.noise);
     const UpdateStats sb = b.learner->computeGradients(b.batch, b.noise);
     EXPECT_EQ(sa.embedding_log_prob, sb.embedding_log_prob) << family;
@@ -234,9 +234,9 @@ TEST(LearnerConfig, Alpha2ScheduleGoesLinearlyFromItsStartToAlpha2) {
   EXPECT_DOUBLE_EQ(c.alpha2At(50), 0.55);
   EXPECT_DOUBLE_EQ(c.alpha2At(100), 0.1);
   EXPECT_DOUBLE_EQ(c.alpha2At(1000), 0.1);
-  c.variant = "no-kl";
+  c.variant = Variant::kNoKl;
   EXPECT_EQ(c.alpha2At(0), 0.0);
-  c.variant = "embedding";
+  c.variant = Variant::kEmbedding;
   c.alpha2_anneal_updates = 0;
   EXPECT_DOUBLE_EQ(c.alpha2At(0), 0.1);
 }
@@ -256,7 +256,7 @@ TEST(SkillLearner, UpdateReportsTheAlpha2ItUsedUnderTheSchedule) {
 
 TEST(SkillLearner, FlatVariantRejectsSeveralTasks) {
   LearnerConfig c;
-  c.variant = "flat";
+  c.variant = Variant::kFlat;
   EXPECT_THROW(SkillLearner(toySpec(3, 2, 2), c, 1), std::invalid_argument);
 }
 
@@ -316,7 +316,7 @@ class Reach1D final : public dynamics::Environment {
 
 TEST(SkillLearner, FlatLearnerFindsTheOptimalMeanActionOfA1DReach) {
   LearnerConfig c;
-  c.variant = "flat";
+  c.variant = Variant::kFlat;
   c.policy.hidden = {32, 32};
   c.critic.hidden = {64, 64};
   c.policy.learning_rate = c.critic.learning_rate = 1e-3;

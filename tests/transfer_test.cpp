@@ -170,7 +170,7 @@ TEST(Transfer, ABernoulliEmbeddingTransfersOverTheUnitBox) {
   fs::create_directories(dir);
   dynamics::PointMass four(pointMass("four-directions"));
   LearnerConfig c = pretrainConfig("embedding");
-  c.embedding.family = "bernoulli";
+  c.embedding.family = Family::kBernoulli;
   Trainer t(four.spec(), c, 3);
   t.train(four, 1500);
   saveTrainerCheckpoint(t, dir / "bernoulli.bin", false);

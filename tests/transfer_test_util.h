@@ -59,7 +59,7 @@ inline dynamics::PointMassConfig pointMass(const std::string& task_set) {
 
 inline LearnerConfig pretrainConfig(const std::string& variant) {
   LearnerConfig c;
-  c.variant = variant;
+  c.variant = parseChoice<Variant>(variant, "variant");
   c.policy.hidden = {32, 32};
   c.critic.hidden = {64, 64};
   c.inference.hidden = {32, 32};
@@ -116,7 +116,7 @@ inline std::string readAll(const fs::path& p) {
 
 inline TransferConfig smallTransfer(const std::string& method, const fs::path& checkpoint) {
   TransferConfig tc;
-  tc.method = method;
+  tc.method = parseChoice<TransferMethod>(method, "method");
   tc.checkpoint = checkpoint.string();
   tc.learner.policy.hidden = {32, 32};
   tc.learner.critic.hidden = {64, 64};
