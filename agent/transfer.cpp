@@ -287,6 +287,13 @@ void TransferRun::setUp(const dynamics::Environment& new_task, std::uint64_t see
   eval_env_ = std::make_unique<TransferEnvironment>(*new_task_, FrozenSkill(pre), map_, box_, config_.hold_steps);
   // γ_h = γ^{K_h}: one high-level step is K_h low-level steps
   lc.retrace.gamma = std::pow(config_.learner.retrace.gamma, config_.hold_steps);
+  // The warm-up and the replay ratio count LOW-level steps, like env_steps: the Trainer counts its own
+  // (decision) steps, so the warm-up is divided by K_h and the ratio multiplied by it. Every method then
+  // makes the same updates per low-level step after the same low-level warm-up (flat's are its own steps);
+  // unscaled, hold_steps = 10 with warmup_steps = 1000 spent 10,000 low-level steps before the first update.
+  const int hold = config_.hold_steps;
+  lc.trainer.warmup_steps = (config_.learner.trainer.warmup_steps + hold - 1) / hold;
+  lc.trainer.replay_ratio = config_.learner.trainer.replay_ratio * hold;
   trainer_ = std::make_unique<Trainer>(train_env_->spec(), lc, seed);
 }
 

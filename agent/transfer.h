@@ -8,7 +8,9 @@
 //   checked index map from x); high-level reward r^h = Σ_{K_h steps} r; the high-level learner discounts
 //   with γ^{K_h} (retrace.gamma of transfer.learner is γ of ONE low-level step; the run sets γ^{K_h}), and
 //   its r̂^h = r^h + α3^h H[f(·|x)] (flat variant: no inference term). Retrace's c is computed on decision
-//   steps only, because the high-level replay holds decision steps only.
+//   steps only, because the high-level replay holds decision steps only. transfer.learner.trainer's
+//   warmup_steps and replay_ratio count LOW-level steps (like env_steps): the run gives the high-level
+//   Trainer ceil(warmup_steps / K_h) decision steps of warm-up and replay_ratio·K_h updates per decision.
 // Methods (transfer.method):
 //   embedding     over a checkpoint pre-trained with variant embedding; box = marginal mean ± box_sigmas σ
 //   no-kl         the same over a checkpoint pre-trained with variant no-kl
@@ -64,7 +66,8 @@ struct TransferConfig {
   int eval_episodes = 10;            // episodes per evaluation
   bool eval_mean_action = true;      // evaluate with the high-level policy's mean z (the frozen policy samples)
   LearnerConfig learner;             // the high-level (or, for flat, the from-scratch) learner; variant
-                                     // is forced to flat, retrace.gamma is the low-level γ
+                                     // is forced to flat, retrace.gamma is the low-level γ, and
+                                     // trainer.warmup_steps / replay_ratio count low-level steps
   EmbeddingSearchConfig nlopt_search;
 
   TransferConfig() {

@@ -137,6 +137,36 @@ TEST(Transfer, TaskIdAndFlatMethodsRun) {
   EXPECT_GE(f.curve.back().env_steps, 1000);
 }
 
+// transfer.learner.trainer's warm-up and replay ratio count LOW-level steps whatever hold_steps is: the
+// high-level learner makes the updates a flat learner makes on the same low-level budget. Unscaled, a
+// 200-step warm-up with z held 10 steps waited 200 decisions = 2,000 low-level steps, the whole budget.
+TEST(Transfer, TheWarmUpAndTheReplayRatioCountLowLevelStepsWhenZIsHeld) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  dynamics::PointMass diag(pointMass("diagonal"));
+  TransferConfig tc = smallTransfer("embedding", p.embedding);  // warm-up 200, ratio 0.5, 1,000 steps
+  tc.hold_steps = 10;
+  TransferRun run(tc, diag, 5);
+  EXPECT_EQ(run.trainer()->config().trainer.warmup_steps, 20);       // decisions: 200 low-level steps
+  EXPECT_DOUBLE_EQ(run.trainer()->config().trainer.replay_ratio, 5.0);  // per decision: 0.5 per low-level step
+  EXPECT_DOUBLE_EQ(run.config().learner.trainer.replay_ratio, 0.5);   // the config as given
+  run.run();
+  const std::int64_t decisions = run.trainer()->envSteps();
+  EXPECT_GE(decisions * 10, 1000);
+  EXPECT_EQ(run.trainer()->learner().updates() + run.trainer()->learner().skippedUpdates(),
+            static_cast<std::int64_t>(std::floor(5.0 * static_cast<double>(decisions - 20))));
+  EXPECT_GE(run.trainer()->learner().updates(), 390);  // ≈ 0.5 × (1,000 − 200)
+  // hold_steps = 1 and flat are unchanged
+  tc.hold_steps = 1;
+  TransferRun one(tc, diag, 5);
+  EXPECT_EQ(one.trainer()->config().trainer.warmup_steps, 200);
+  EXPECT_DOUBLE_EQ(one.trainer()->config().trainer.replay_ratio, 0.5);
+  tc.method = "flat";
+  tc.hold_steps = 10;
+  TransferRun flat(tc, diag, 5);
+  EXPECT_EQ(flat.trainer()->config().trainer.warmup_steps, 200);
+  EXPECT_DOUBLE_EQ(flat.trainer()->config().trainer.replay_ratio, 0.5);
+}
+
 // The high-level learner acts in [-1, 1]^d; the environment maps u to z in the box (and clips beyond it).
 TEST(Transfer, TheHighLevelActionIsTheBoxNormalizedToPlusMinusOne) {
   const Pretrained& p = pretrained(kPretrainSteps);
