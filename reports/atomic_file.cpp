@@ -1,6 +1,11 @@
 #include "reports/atomic_file.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
@@ -28,6 +33,41 @@ void AtomicOfstream::commit() {
   std::error_code ec;
   std::filesystem::rename(tmp_, path_, ec);
   if (ec) throw std::runtime_error("cannot rename " + tmp_.string() + " to " + path_.string() + ": " + ec.message());
+  committed_ = true;
+}
+
+PendingFile::PendingFile(std::filesystem::path target) : target_(std::move(target)) {
+  static const char kAlphabet[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+  thread_local std::mt19937_64 rng(std::random_device{}() ^ (std::uint64_t(::getpid()) << 32));
+  std::uniform_int_distribution<int> letter(0, int(sizeof kAlphabet) - 2);
+  const std::filesystem::path dir = target_.parent_path();
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    std::string name = ".skillspace-";
+    for (int i = 0; i < 8; ++i) name += kAlphabet[letter(rng)];
+    tmp_ = dir / (name + ".tmp");
+    const int fd = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0) {
+      ::close(fd);
+      return;
+    }
+    if (errno != EEXIST)
+      throw std::runtime_error("cannot create a file in " + (dir.empty() ? std::string(".") : dir.string()) + " (for " +
+                               target_.string() + "): " + std::generic_category().message(errno));
+  }
+  throw std::runtime_error("cannot find an unused temporary name beside " + target_.string());
+}
+
+PendingFile::~PendingFile() {
+  if (!committed_) {
+    std::error_code ec;
+    std::filesystem::remove(tmp_, ec);
+  }
+}
+
+void PendingFile::commit() {
+  std::error_code ec;
+  std::filesystem::rename(tmp_, target_, ec);
+  if (ec) throw std::runtime_error("cannot rename " + tmp_.string() + " to " + target_.string() + ": " + ec.message());
   committed_ = true;
 }
 

@@ -32,4 +32,24 @@ class AtomicOfstream {
   bool committed_ = false;
 };
 
+// A new, empty file with a unique hidden name beside `target` (".skillspace-XXXXXXXX.tmp" in target's
+// directory, X a letter or digit), for output that another writer fills (gnuplot: reports/gnuplot.h);
+// commit() renames it onto `target`, replacing what was there in one step. Destroyed without commit, it
+// is removed and `target` is untouched. Its mode is that of a new file (0666 less the umask). Throws
+// std::runtime_error naming the directory when the file cannot be created.
+class PendingFile {
+ public:
+  explicit PendingFile(std::filesystem::path target);
+  ~PendingFile();
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+  const std::filesystem::path& path() const { return tmp_; }  // the temporary
+  const std::filesystem::path& target() const { return target_; }
+  void commit();
+
+ private:
+  std::filesystem::path target_, tmp_;
+  bool committed_ = false;
+};
+
 }  // namespace skillspace::reports
