@@ -1,6 +1,7 @@
 # skillspace: learning robot skill embeddings in Simbody (Hausman et al., ICLR 2018).
 # One library per module; dependencies point one way:
-#   experiments -> {agent, dynamics, analysis, reports}; agent -> dynamics; analysis -> agent.
+#   experiments -> {agent, dynamics, analysis, reports}; agent -> dynamics; analysis -> agent;
+#   dynamics -> reports (scene pictures start gnuplot through reports/gnuplot.h); reports -> no other module.
 cmake_minimum_required(VERSION 3.22)
 project(skillspace VERSION 0.1.0 LANGUAGES CXX)
 
@@ -77,7 +78,7 @@ function(skillspace_module name dir)
 endfunction()
 
 skillspace_module(skillspace_reports reports nlohmann_json::nlohmann_json)
-skillspace_module(skillspace_dynamics dynamics
+skillspace_module(skillspace_dynamics dynamics skillspace_reports
   Eigen3::Eigen ${Simbody_LIBRARIES} NLopt::nlopt)
 target_include_directories(skillspace_dynamics SYSTEM PUBLIC $<BUILD_INTERFACE:${Simbody_INCLUDE_DIR}>)
 skillspace_module(skillspace_agent agent skillspace_dynamics Eigen3::Eigen NLopt::nlopt Threads::Threads)

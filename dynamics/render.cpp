@@ -1,16 +1,14 @@
 // Scene pictures via gnuplot (issue 6, "Pictures"). See render.h.
 #include "dynamics/render.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <fstream>
-#include <random>
 #include <sstream>
 
 #include "dynamics/scene.h"
+#include "reports/atomic_file.h"
+#include "reports/gnuplot.h"
+#include "reports/process.h"
 
 namespace skillspace::dynamics {
 
@@ -18,33 +16,13 @@ namespace fs = std::filesystem;
 using SimTK::Transform;
 using SimTK::Vec3;
 
-bool isGnuplotAvailable(const std::string& gnuplot) {
-  if (gnuplot.empty()) return false;
-  if (gnuplot.find('/') != std::string::npos) return ::access(gnuplot.c_str(), X_OK) == 0;
-  const char* path = std::getenv("PATH");
-  if (!path) return false;
-  std::stringstream dirs(path);
-  std::string dir;
-  while (std::getline(dirs, dir, ':')) {
-    if (dir.empty()) dir = ".";
-    const fs::path p = fs::path(dir) / gnuplot;
-    std::error_code ec;
-    if (fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0) return true;
-  }
-  return false;
-}
+bool isGnuplotAvailable(const std::string& gnuplot) { return reports::gnuplotAvailable(gnuplot); }
 
 namespace {
 
-std::string quoteShell(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 std::string quoteGnuplot(const std::string& s) {
   std::string q = "\"";
-  for (char c : s) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+  for (char c : s) q += c == '\n' ? std::string("\\n") : (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
   return q + "\"";
 }
 
@@ -83,30 +61,28 @@ std::vector<Vec3> toVec3(const std::vector<Eigen::Vector3d>& path) {
   return out;
 }
 
-void runGnuplot(const std::string& gnuplot, const fs::path& script, const fs::path& png) {
-  if (!isGnuplotAvailable(gnuplot))
-    throw RenderError("render: gnuplot (\"" + gnuplot +
-                      "\") was not found on PATH; install gnuplot (Debian: gnuplot-nox) to draw scenes");
-  const fs::path err = fs::path(script).replace_extension(".err");
-  const std::string cmd = quoteShell(gnuplot) + " " + quoteShell(script.string()) + " 2>" + quoteShell(err.string());
-  const int rc = std::system(cmd.c_str());
-  std::string message;
-  {
-    std::ifstream in(err);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    message = ss.str();
-  }
+// Refuses, before anything is drawn, an output path that names no file or not a plain file (an empty
+// path, a directory, /dev/null: renaming the finished PNG onto it would fail or replace something that is
+// not a picture), and a missing gnuplot.
+void checkRequest(const fs::path& png_path, const RenderOptions& options) {
+  if (png_path.empty()) throw RenderError("render: the output file name is empty; give a PNG file such as scene.png");
   std::error_code ec;
-  fs::remove(err, ec);
-  if (rc != 0 || !fs::exists(png) || fs::file_size(png) == 0)
-    throw RenderError("render: gnuplot failed (exit " + std::to_string(rc) + ") drawing " + png.string() + ": " +
-                      message);
+  if (!png_path.has_filename() || fs::is_directory(png_path, ec))
+    throw RenderError("render: " + png_path.string() + " is a directory; give a file in it, such as " +
+                      (png_path / "scene.png").string());
+  if (fs::exists(fs::symlink_status(png_path, ec)) && !fs::is_regular_file(fs::symlink_status(png_path, ec)))
+    throw RenderError("render: " + png_path.string() + " exists and is not a regular file; give a PNG file name");
+  if (options.keep_script && fs::path(png_path).replace_extension(".gp") == png_path)
+    throw RenderError("render: " + png_path.string() + " would be both the picture and its kept script; give a .png name");
+  if (!isGnuplotAvailable(options.gnuplot))
+    throw RenderError("render: gnuplot (\"" + options.gnuplot +
+                      "\") was not found on PATH; install gnuplot (Debian: gnuplot-nox) to draw scenes");
 }
 
 }  // namespace
 
 void renderState(const ManipulationScene& env, const fs::path& png_path, const RenderOptions& options) {
+  checkRequest(png_path, options);
   const SceneConfig& c = env.getConfig();
   const SceneTask& task = env.getTask(env.task());
   const ArmModel& arm = env.getArm();
@@ -204,49 +180,61 @@ void renderState(const ManipulationScene& env, const fs::path& png_path, const R
   lo -= Vec3(m), hi += Vec3(m);
   lo[2] = std::min(lo[2] + m, -0.02);
 
-  std::error_code ec;
-  if (png_path.has_parent_path()) fs::create_directories(png_path.parent_path(), ec);
-  fs::path script = png_path;
-  script.replace_extension(".gp");
-  {
-    std::ofstream gp(script);
-    if (!gp) throw RenderError("render: cannot write " + script.string());
-    gp.precision(6);
-    gp << "# skillspace scene picture: top view (x-y) and side view (x-z)\n";
-    for (const auto& l : layers) {
-      gp << "$" << l.name << " << EOD\n";
-      for (const auto& line : l.lines) {
-        for (const auto& p : line) gp << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
-        gp << '\n';
-      }
-      gp << "EOD\n";
+  std::ostringstream gp;
+  gp.precision(6);
+  for (const auto& l : layers) {
+    gp << "$" << l.name << " << EOD\n";
+    for (const auto& line : l.lines) {
+      for (const auto& p : line) gp << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
+      gp << '\n';
     }
-    gp << "set terminal pngcairo size " << options.width << "," << options.height << " enhanced font 'Sans,11'\n";
-    gp << "set output " << quoteGnuplot(png_path.string()) << "\n";
-    const std::string title = options.title.empty() ? task.scene : options.title;
-    gp << "set multiplot layout 1,2 title " << quoteGnuplot(title) << " font 'Sans,14'\n";
-    gp << "set grid lc rgb '#dddddd'\nset size ratio -1\n";
-    const auto plot = [&](const char* ycol, bool key) {
-      gp << (key ? "set key outside below horizontal\n" : "unset key\n");
-      gp << "plot ";
-      for (std::size_t i = 0; i < layers.size(); ++i) {
-        const Layer& l = layers[i];
-        gp << (i ? ", \\\n     " : "") << "$" << l.name << " using 1:" << ycol << " with " << l.style
-           << (key && !l.title.empty() ? " title " + quoteGnuplot(l.title) : std::string(" notitle"));
-      }
-      gp << "\n";
-    };
-    gp << "set title 'top view'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n";
-    gp << "set xrange [" << lo[0] << ":" << hi[0] << "]\nset yrange [" << lo[1] << ":" << hi[1] << "]\n";
-    plot("2", true);
-    gp << "set title 'side view'\nset xlabel 'x (m)'\nset ylabel 'z (m)'\n";
-    gp << "set yrange [" << lo[2] << ":" << hi[2] << "]\n";
-    gp << "set arrow 1 from " << lo[0] << ",0 to " << hi[0] << ",0 nohead lw 2 lc rgb '#000000'\n";
-    plot("3", false);
-    gp << "unset multiplot\nset output\n";
+    gp << "EOD\n";
   }
-  runGnuplot(options.gnuplot, script, png_path);
-  if (!options.keep_script) fs::remove(script, ec);
+  const std::string title = options.title.empty() ? task.scene : options.title;
+  gp << "set multiplot layout 1,2 title " << quoteGnuplot(title) << " font 'Sans,14'\n";
+  gp << "set grid lc rgb '#dddddd'\nset size ratio -1\n";
+  const auto plot = [&](const char* ycol, bool key) {
+    gp << (key ? "set key outside below horizontal\n" : "unset key\n");
+    gp << "plot ";
+    for (std::size_t i = 0; i < layers.size(); ++i) {
+      const Layer& l = layers[i];
+      gp << (i ? ", \\\n     " : "") << "$" << l.name << " using 1:" << ycol << " with " << l.style
+         << (key && !l.title.empty() ? " title " + quoteGnuplot(l.title) : std::string(" notitle"));
+    }
+    gp << "\n";
+  };
+  gp << "set title 'top view'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n";
+  gp << "set xrange [" << lo[0] << ":" << hi[0] << "]\nset yrange [" << lo[1] << ":" << hi[1] << "]\n";
+  plot("2", true);
+  gp << "set title 'side view'\nset xlabel 'x (m)'\nset ylabel 'z (m)'\n";
+  gp << "set yrange [" << lo[2] << ":" << hi[2] << "]\n";
+  gp << "set arrow 1 from " << lo[0] << ",0 to " << hi[0] << ",0 nohead lw 2 lc rgb '#000000'\n";
+  plot("3", false);
+  gp << "unset multiplot\nset output\n";
+
+  // The script is scratch (a private directory, removed on return); the PNG is written beside png_path
+  // under a temporary name and renamed (reports/gnuplot.h), so a failure leaves every existing file as it was.
+  const std::string terminal =
+      "pngcairo size " + std::to_string(options.width) + "," + std::to_string(options.height) + " enhanced font 'Sans,11'";
+  try {
+    std::error_code ec;
+    if (png_path.has_parent_path()) fs::create_directories(png_path.parent_path(), ec);
+    reports::TemporaryDirectory scratch("skillspace-render");
+    const fs::path script = scratch.path() / "scene.gp";
+    reports::writeFileAtomic(script, gp.str());
+    reports::plotToFile(script, terminal, png_path, options.gnuplot);
+    if (options.keep_script)
+      reports::writeFileAtomic(fs::path(png_path).replace_extension(".gp"),
+                               "# skillspace scene picture: top view (x-y) and side view (x-z). Draw it with\n"
+                               "#   gnuplot -e \"set terminal " + terminal + "; set output '" +
+                                   png_path.filename().string() + "'\" " +
+                                   fs::path(png_path).replace_extension(".gp").filename().string() + "\n" +
+                                   gp.str());
+  } catch (const reports::GnuplotError&) {
+    throw;  // not the user's input: the CLI's exit 1
+  } catch (const std::runtime_error& e) {
+    throw RenderError(std::string("render: ") + e.what());
+  }
 }
 
 void renderScene(const std::string& scene, const fs::path& png_path, const RenderOptions& options) {

@@ -2,8 +2,10 @@
 // and a side view (x–z) side by side, drawn headless by gnuplot (pngcairo) from a scene's state: the arm's
 // links as a polyline through the joint origins, the fingers, the block, the active obstacles (walls,
 // L-wall, table), the rail, the spring or string, and the goal; optionally a rollout's block and
-// end-effector paths. The renderer writes a gnuplot script with inline data blocks next to the PNG
-// (removed afterwards unless RenderOptions::keep_script) and runs gnuplot as a subprocess.
+// end-effector paths. The renderer writes a gnuplot script with inline data blocks into a private
+// temporary directory and runs gnuplot on it without a shell (reports/gnuplot.h); the PNG is written
+// beside its target under a temporary name and renamed, so no existing file is overwritten but the
+// target itself, and a failure leaves every file as it was.
 #pragma once
 
 #include <array>
@@ -21,7 +23,9 @@ namespace skillspace::dynamics {
 
 class ManipulationScene;
 
-// User-facing failures: gnuplot missing or failing, an unknown scene name, an unwritable path.
+// User-facing failures: an unknown scene name, an output path that is empty, a directory or not a regular
+// file, an unwritable directory, gnuplot missing. gnuplot failing on the script is a reports::GnuplotError
+// (reports/gnuplot.h), which is not the user's input.
 class RenderError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -37,14 +41,15 @@ struct RenderOptions {
   std::string title;                               // default: the scene name
   int width = 1400, height = 650;                  // pixels
   std::string gnuplot = "gnuplot";                 // the executable (PATH lookup when it has no '/')
-  bool keep_script = false;                        // keep FILE.gp next to FILE.png
+  bool keep_script = false;                        // also write the script to FILE.gp next to FILE.png
 };
 
 // Whether the gnuplot executable can be found (a name is looked up on PATH).
 bool isGnuplotAvailable(const std::string& gnuplot = "gnuplot");
 
-// Builds the scene (one of getSceneNames()), places the arm and block per `options`, and writes the PNG.
-// Throws RenderError naming the known scenes for an unknown name, and when gnuplot is missing or fails.
+// Builds the scene (one of getSceneNames()), places the arm and block per `options`, and writes the PNG
+// (creating its directory). Throws RenderError naming the known scenes for an unknown name, and for the
+// other user-facing failures above; reports::GnuplotError when gnuplot fails.
 void renderScene(const std::string& scene, const std::filesystem::path& png_path, const RenderOptions& options = {});
 
 // Draws the current state of `env` (its current task) into png_path.
