@@ -141,6 +141,8 @@ TEST(Render, AnOutputPathThatIsNoFileIsRefusedAndLeavesNothing) {
   const fs::path dir = freshDir("render_no_file");
   fs::create_directories(dir / "sub");
   ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  const fs::path dot_gp = fs::current_path() / ".gp";  // what the old renderer left for an empty path
+  const bool dot_gp_before = fs::exists(dot_gp);
   for (const fs::path& out : {dir / "sub", dir / "sub" / "", fs::path(), dir / "fifo"}) {
     try {
       renderScene("lift", out);
@@ -152,7 +154,9 @@ TEST(Render, AnOutputPathThatIsNoFileIsRefusedAndLeavesNothing) {
   EXPECT_EQ(listDir(dir), (std::vector<std::string>{"fifo", "sub"}));
   EXPECT_TRUE(listDir(dir / "sub").empty());
   EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
-  EXPECT_FALSE(fs::exists(fs::current_path() / ".gp"));
+  if (!dot_gp_before) {
+    EXPECT_FALSE(fs::exists(dot_gp));
+  }
   fs::remove_all(dir);
 }
 
