@@ -172,9 +172,12 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
 
   const fs::path dir = a.out.empty() ? fs::path("out") / study_name : fs::path(a.out);
   reports::prepareRunDirectory(dir, a.force);
+  // (the path in a comment line: a newline in it is written as \n, so the comment stays one line)
+  std::string shown = (dir / "config.toml").string();
+  for (std::size_t i = 0; (i = shown.find('\n', i)) != std::string::npos; i += 2) shown.replace(i, 1, "\\n");
   reports::writeFileAtomic(dir / "config.toml",
-                           "# Resolved config of this run: `skillspace run " + (dir / "config.toml").string() +
-                               "` repeats it.\n" + study->resolvedConfig());
+                           "# Resolved config of this run: `skillspace run " + shown + "` repeats it.\n" +
+                               study->resolvedConfig());
 
   reports::RunManifest m;
   m.study = study_name;

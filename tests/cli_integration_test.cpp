@@ -231,7 +231,9 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
     for (const auto& [file, header] : files) {
       const auto t = skillspace::reports::readCsv(d / file);
       EXPECT_EQ(t.header, header) << study << " " << file;
-      if (file != "kl.csv" || study != "multigoal") EXPECT_FALSE(t.rows.empty()) << study << " " << file;
+      if (file != "kl.csv" || study != "multigoal") {
+        EXPECT_FALSE(t.rows.empty()) << study << " " << file;
+      }
     }
     const std::string before = skillspace::reports::readFile(d / "summary.md");
     fs::remove(d / "summary.md");

@@ -68,16 +68,9 @@ void expectRunWritesEveryFigure(const std::string& name) {
 
 // The old figures ran `cd '<dir>' && gnuplot ...` through a shell: this name broke out of the quotes and
 // ran `touch INJECTED`, and a plain "it's" failed the run after training, with an empty reason.
-TEST_F(NoShell, RunWithAHostileOutDirectoryWritesEveryFigure) {
-  std::string name = kHostileName;
-  name.erase(name.find('\n'), 1);  // see the disabled test below
-  expectRunWritesEveryFigure(name);
-}
-
-// Disabled: a newline in --out breaks config.toml, whose first line, a comment written by doRun in
-// experiments/cli.cpp, holds the run directory's path (the run fails with "invalid TOML"). Not a shell
-// problem; enable once that comment cannot span lines.
-TEST_F(NoShell, DISABLED_RunWithANewlineInTheOutDirectoryWritesEveryFigure) { expectRunWritesEveryFigure(kHostileName); }
+// The name holds a newline too: config.toml's first line, a comment naming the run directory, writes it as
+// \n (experiments/cli.cpp), so the config stays valid TOML.
+TEST_F(NoShell, RunWithAHostileOutDirectoryWritesEveryFigure) { expectRunWritesEveryFigure(kHostileName); }
 
 TEST_F(NoShell, RenderKeepsTheFilesBesideItsTarget) {
   const fs::path dir = freshDir("cli_render_beside");

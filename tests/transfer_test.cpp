@@ -160,7 +160,7 @@ TEST(Transfer, TheWarmUpAndTheReplayRatioCountLowLevelStepsWhenZIsHeld) {
   TransferRun one(tc, diag, 5);
   EXPECT_EQ(one.trainer()->config().trainer.warmup_steps, 200);
   EXPECT_DOUBLE_EQ(one.trainer()->config().trainer.replay_ratio, 0.5);
-  tc.method = "flat";
+  tc.method = TransferMethod::kFlat;
   tc.hold_steps = 10;
   TransferRun flat(tc, diag, 5);
   EXPECT_EQ(flat.trainer()->config().trainer.warmup_steps, 200);
