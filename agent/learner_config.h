@@ -29,38 +29,13 @@ enum class InferenceReward { kLogQ, kMutualInformation };
 enum class ActorZ { kFresh, kReplay };
 // bound_gradient: BoundGradient of agent/distributions.h.
 
-}  // namespace skillspace::agent
-
-namespace skillspace {
-template <>
-struct ChoiceNames<agent::Variant> {
-  static constexpr Choice<agent::Variant> table[] = {{agent::Variant::kEmbedding, "embedding"},
-                                                     {agent::Variant::kNoKl, "no-kl"},
-                                                     {agent::Variant::kTaskId, "task-id"},
-                                                     {agent::Variant::kFlat, "flat"}};
-};
-template <>
-struct ChoiceNames<agent::Family> {
-  static constexpr Choice<agent::Family> table[] = {{agent::Family::kGaussian, "gaussian"},
-                                                    {agent::Family::kBernoulli, "bernoulli"}};
-};
-template <>
-struct ChoiceNames<agent::InferenceReward> {
-  static constexpr Choice<agent::InferenceReward> table[] = {{agent::InferenceReward::kLogQ, "log-q"},
-                                                             {agent::InferenceReward::kMutualInformation, "mutual-information"}};
-};
-template <>
-struct ChoiceNames<agent::ActorZ> {
-  static constexpr Choice<agent::ActorZ> table[] = {{agent::ActorZ::kFresh, "fresh"}, {agent::ActorZ::kReplay, "replay"}};
-};
-template <>
-struct ChoiceNames<agent::BoundGradient> {
-  static constexpr Choice<agent::BoundGradient> table[] = {{agent::BoundGradient::kInward, "inward"},
-                                                           {agent::BoundGradient::kZero, "zero"}};
-};
-}  // namespace skillspace
-
-namespace skillspace::agent {
+SKILLSPACE_CHOICES(Variant, {Variant::kEmbedding, "embedding"}, {Variant::kNoKl, "no-kl"}, {Variant::kTaskId, "task-id"},
+                   {Variant::kFlat, "flat"})
+SKILLSPACE_CHOICES(Family, {Family::kGaussian, "gaussian"}, {Family::kBernoulli, "bernoulli"})
+SKILLSPACE_CHOICES(InferenceReward, {InferenceReward::kLogQ, "log-q"},
+                   {InferenceReward::kMutualInformation, "mutual-information"})
+SKILLSPACE_CHOICES(ActorZ, {ActorZ::kFresh, "fresh"}, {ActorZ::kReplay, "replay"})
+SKILLSPACE_CHOICES(BoundGradient, {BoundGradient::kInward, "inward"}, {BoundGradient::kZero, "zero"})
 
 namespace detail {
 inline void requireHidden(const std::vector<int>& h, const char* key) {

@@ -52,20 +52,9 @@ namespace skillspace::agent {
 // The transfer methods above.
 enum class TransferMethod { kEmbedding, kNoKl, kTaskId, kFlat, kNloptSearch };
 
-}  // namespace skillspace::agent
-
-namespace skillspace {
-template <>
-struct ChoiceNames<agent::TransferMethod> {
-  static constexpr Choice<agent::TransferMethod> table[] = {{agent::TransferMethod::kEmbedding, "embedding"},
-                                                            {agent::TransferMethod::kNoKl, "no-kl"},
-                                                            {agent::TransferMethod::kTaskId, "task-id"},
-                                                            {agent::TransferMethod::kFlat, "flat"},
-                                                            {agent::TransferMethod::kNloptSearch, "nlopt-search"}};
-};
-}  // namespace skillspace
-
-namespace skillspace::agent {
+SKILLSPACE_CHOICES(TransferMethod, {TransferMethod::kEmbedding, "embedding"}, {TransferMethod::kNoKl, "no-kl"},
+                   {TransferMethod::kTaskId, "task-id"}, {TransferMethod::kFlat, "flat"},
+                   {TransferMethod::kNloptSearch, "nlopt-search"})
 
 // The variant a method's pre-trained learner has (nlopt-search: embedding; flat: none, kFlat).
 inline Variant pretrainVariant(TransferMethod m) {

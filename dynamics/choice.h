@@ -1,10 +1,8 @@
 // Choices as enums, named at the boundary. A config key with a fixed set of values (a variant, a family,
-// a method, ...) is an `enum class` with one name table, its TOML spelling:
+// a method, ...) is an `enum class` with one name table, its TOML spelling, declared beside it:
 //
 //   enum class Family { kGaussian, kBernoulli };
-//   template <> struct ChoiceNames<Family> {
-//     static constexpr Choice<Family> table[] = {{Family::kGaussian, "gaussian"}, {Family::kBernoulli, "bernoulli"}};
-//   };
+//   SKILLSPACE_CHOICES(Family, {Family::kGaussian, "gaussian"}, {Family::kBernoulli, "bernoulli"})
 //
 // A config's `visit` lists it as `v.field("family", family)`: the TOML reader parses the name once
 // (experiments/config_io.h; an unknown name is refused listing the table), the writer writes it back, and
@@ -15,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace skillspace {
@@ -25,18 +24,19 @@ struct Choice {
   const char* name;
 };
 
-// Specialized per enum with `static constexpr Choice<E> table[]`.
-template <class E>
-struct ChoiceNames;
+// The name table of enum `Enum` (in the enum's namespace: found by argument-dependent lookup).
+#define SKILLSPACE_CHOICES(Enum, ...)                                  \
+  inline constexpr ::skillspace::Choice<Enum> Enum##Names[] = {__VA_ARGS__}; \
+  constexpr const auto& choiceTable(Enum) { return Enum##Names; }
 
 template <class E, class = void>
 struct IsChoice : std::false_type {};
 template <class E>
-struct IsChoice<E, std::void_t<decltype(ChoiceNames<E>::table)>> : std::true_type {};
+struct IsChoice<E, std::void_t<decltype(choiceTable(std::declval<E>()))>> : std::true_type {};
 
 template <class E>
 const char* toString(E value) {
-  for (const auto& c : ChoiceNames<E>::table)
+  for (const auto& c : choiceTable(E{}))
     if (c.value == value) return c.name;
   throw std::logic_error("toString: an enum value without a name");
 }
@@ -44,7 +44,7 @@ const char* toString(E value) {
 // The value named `name`; false when the table has no such name.
 template <class E>
 bool fromString(const std::string& name, E& value) {
-  for (const auto& c : ChoiceNames<E>::table)
+  for (const auto& c : choiceTable(E{}))
     if (name == c.name) {
       value = c.value;
       return true;
@@ -56,7 +56,7 @@ bool fromString(const std::string& name, E& value) {
 template <class E>
 std::string choiceList() {
   std::string s;
-  for (const auto& c : ChoiceNames<E>::table) s += (s.empty() ? "" : ", ") + std::string(c.name);
+  for (const auto& c : choiceTable(E{})) s += (s.empty() ? "" : ", ") + std::string(c.name);
   return s;
 }
 

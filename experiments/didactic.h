@@ -22,21 +22,9 @@ namespace skillspace::experiments {
 // unregularized set learner.variant embedding | no-kl; embedding runs the learner section as written.
 enum class DidacticVariant { kBernoulli, kGaussian, kRegularized, kUnregularized, kEmbedding };
 
-}  // namespace skillspace::experiments
-
-namespace skillspace {
-template <>
-struct ChoiceNames<experiments::DidacticVariant> {
-  static constexpr Choice<experiments::DidacticVariant> table[] = {
-      {experiments::DidacticVariant::kBernoulli, "bernoulli"},
-      {experiments::DidacticVariant::kGaussian, "gaussian"},
-      {experiments::DidacticVariant::kRegularized, "regularized"},
-      {experiments::DidacticVariant::kUnregularized, "unregularized"},
-      {experiments::DidacticVariant::kEmbedding, "embedding"}};
-};
-}  // namespace skillspace
-
-namespace skillspace::experiments {
+SKILLSPACE_CHOICES(DidacticVariant, {DidacticVariant::kBernoulli, "bernoulli"}, {DidacticVariant::kGaussian, "gaussian"},
+                   {DidacticVariant::kRegularized, "regularized"}, {DidacticVariant::kUnregularized, "unregularized"},
+                   {DidacticVariant::kEmbedding, "embedding"})
 
 struct DidacticConfig {
   std::string study = "multigoal";
