@@ -2,10 +2,10 @@
 #include "agent/adam.h"
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 #include <string>
+
+#include "dynamics/core.h"
 
 namespace skillspace::agent {
 
@@ -27,11 +27,9 @@ Adam<Scalar>::Adam(Eigen::Index param_count, const AdamConfig& config)
 
 template <typename Scalar>
 void Adam<Scalar>::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads) {
-  if (params.size() != m_.size() || grads.size() != m_.size()) {
-    std::fprintf(stderr, "%s:%d: Adam::step: params (%ld) and grads (%ld) must have %ld entries\n",
-                 __FILE__, __LINE__, long(params.size()), long(grads.size()), long(m_.size()));
-    std::abort();
-  }
+  SKILLSPACE_CHECK(params.size() == m_.size() && grads.size() == m_.size(),
+                   "Adam::step: params (" + std::to_string(params.size()) + ") and grads (" +
+                       std::to_string(grads.size()) + ") must have " + std::to_string(m_.size()) + " entries");
   ++step_;
   const Scalar b1 = Scalar(config_.beta1);
   const Scalar b2 = Scalar(config_.beta2);
@@ -49,11 +47,9 @@ void Adam<Scalar>::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector
 template <typename Scalar>
 void Adam<Scalar>::setState(const Eigen::Ref<const Vector>& m, const Eigen::Ref<const Vector>& v,
                             long step_count) {
-  if (m.size() != m_.size() || v.size() != v_.size() || step_count < 0) {
-    std::fprintf(stderr, "%s:%d: Adam::setState: state of another size (%ld, %ld; expected %ld) or t < 0\n",
-                 __FILE__, __LINE__, long(m.size()), long(v.size()), long(m_.size()));
-    std::abort();
-  }
+  SKILLSPACE_CHECK(m.size() == m_.size() && v.size() == v_.size() && step_count >= 0,
+                   "Adam::setState: state of another size (" + std::to_string(m.size()) + ", " +
+                       std::to_string(v.size()) + "; expected " + std::to_string(m_.size()) + ") or t < 0");
   m_ = m;
   v_ = v;
   step_ = step_count;

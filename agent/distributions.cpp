@@ -4,20 +4,11 @@
 #include "agent/distributions.h"
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
+
+#include "dynamics/core.h"
 
 namespace skillspace::agent {
 namespace {
-
-// A broken internal invariant (shapes from the calling code): abort with file:line.
-#define SKILLSPACE_DIST_CHECK(cond)                                                               \
-  do {                                                                                            \
-    if (!(cond)) {                                                                                \
-      std::fprintf(stderr, "%s:%d: distributions: shape check failed: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                                               \
-    }                                                                                             \
-  } while (0)
 
 constexpr double kHalfLogTwoPi = 0.91893853320467274178;       // ½ log 2π
 constexpr double kHalfLogTwoPiE = 1.41893853320467274178;      // ½ log(2πe)
@@ -38,7 +29,7 @@ auto sigmoid(const Eigen::ArrayBase<Derived>& x) {
 
 template <typename Out, typename In>
 void checkSameShape(const Out& out, const In& in) {
-  SKILLSPACE_DIST_CHECK(out.rows() == in.rows() && out.cols() == in.cols());
+  SKILLSPACE_CHECK(out.rows() == in.rows() && out.cols() == in.cols(), "distributions: shapes differ");
 }
 
 }  // namespace
@@ -112,7 +103,7 @@ void DiagGaussian<Scalar>::logDensity(const typename T::In& x, const typename T:
                                       const typename T::In& log_std, typename T::RowOut log_p) {
   checkSameShape(mu, x);
   checkSameShape(log_std, x);
-  SKILLSPACE_DIST_CHECK(log_p.cols() == x.cols());
+  SKILLSPACE_CHECK(log_p.cols() == x.cols(), "distributions: shapes differ");
   // log N(x; μ, σ) = Σ_i −½ r_i² − log σ_i − ½ log 2π,  r = (x − μ)/σ
   const Scalar d_half_log_two_pi = Scalar(kHalfLogTwoPi * double(x.rows()));
   log_p = (Scalar(-0.5) * ((x.array() - mu.array()) * (-log_std.array()).exp()).square() - log_std.array())
@@ -129,7 +120,7 @@ void DiagGaussian<Scalar>::logDensityBackward(const typename T::In& x, const typ
                                               typename T::Out grad_mu, typename T::Out grad_log_std) {
   checkSameShape(mu, x);
   checkSameShape(log_std, x);
-  SKILLSPACE_DIST_CHECK(grad_log_p.cols() == x.cols());
+  SKILLSPACE_CHECK(grad_log_p.cols() == x.cols(), "distributions: shapes differ");
   const auto inv_std = (-log_std.array()).exp();
   const auto r = (x.array() - mu.array()) * inv_std;
   const auto g = grad_log_p.array();
@@ -152,7 +143,7 @@ void DiagGaussian<Scalar>::logDensityBackward(const typename T::In& x, const typ
 
 template <typename Scalar>
 void DiagGaussian<Scalar>::entropy(const typename T::In& log_std, typename T::RowOut h) {
-  SKILLSPACE_DIST_CHECK(h.cols() == log_std.cols());
+  SKILLSPACE_CHECK(h.cols() == log_std.cols(), "distributions: shapes differ");
   // H = Σ_i log σ_i + ½ log(2πe)
   h = log_std.colwise().sum();
   h.array() += Scalar(kHalfLogTwoPiE * double(log_std.rows()));
@@ -160,7 +151,7 @@ void DiagGaussian<Scalar>::entropy(const typename T::In& log_std, typename T::Ro
 
 template <typename Scalar>
 void DiagGaussian<Scalar>::entropyBackward(const typename T::RowIn& grad_h, typename T::Out grad_log_std) {
-  SKILLSPACE_DIST_CHECK(grad_h.cols() == grad_log_std.cols());
+  SKILLSPACE_CHECK(grad_h.cols() == grad_log_std.cols(), "distributions: shapes differ");
   // ∂H/∂log σ_i = 1
   grad_log_std.rowwise() += grad_h;
 }
@@ -172,7 +163,7 @@ void DiagGaussian<Scalar>::kl(const typename T::In& mu_p, const typename T::In& 
   checkSameShape(log_std_p, mu_p);
   checkSameShape(mu_q, mu_p);
   checkSameShape(log_std_q, mu_p);
-  SKILLSPACE_DIST_CHECK(kl.cols() == mu_p.cols());
+  SKILLSPACE_CHECK(kl.cols() == mu_p.cols(), "distributions: shapes differ");
   // KL(p‖q) = Σ_i log σq − log σp + (σp² + (μp − μq)²) / (2 σq²) − ½
   const auto inv_var_q = (Scalar(-2) * log_std_q.array()).exp();
   const auto var_p = (Scalar(2) * log_std_p.array()).exp();
@@ -192,7 +183,7 @@ void DiagGaussian<Scalar>::klBackward(const typename T::In& mu_p, const typename
   checkSameShape(log_std_p, mu_p);
   checkSameShape(mu_q, mu_p);
   checkSameShape(log_std_q, mu_p);
-  SKILLSPACE_DIST_CHECK(grad_kl.cols() == mu_p.cols());
+  SKILLSPACE_CHECK(grad_kl.cols() == mu_p.cols(), "distributions: shapes differ");
   const auto inv_var_q = (Scalar(-2) * log_std_q.array()).exp();
   const auto var_p = (Scalar(2) * log_std_p.array()).exp();
   const auto diff = mu_p.array() - mu_q.array();
@@ -240,7 +231,7 @@ void Bernoulli<Scalar>::relaxedSample(const typename T::In& logits, const typena
   checkSameShape(noise, logits);
   checkSameShape(z_soft, logits);
   checkSameShape(z_hard, logits);
-  SKILLSPACE_DIST_CHECK(tau > Scalar(0));
+  SKILLSPACE_CHECK(tau > Scalar(0), "distributions: the Concrete temperature must be positive");
   // z̃ = σ((ℓ + L)/τ)
   z_soft.array() = sigmoid((logits.array() + noise.array()) / tau);
   // z = 1[z̃ > ½] = 1[ℓ + L > 0]
@@ -260,7 +251,7 @@ template <typename Scalar>
 void Bernoulli<Scalar>::logPmf(const typename T::In& z, const typename T::In& logits,
                                typename T::RowOut log_p) {
   checkSameShape(logits, z);
-  SKILLSPACE_DIST_CHECK(log_p.cols() == z.cols());
+  SKILLSPACE_CHECK(log_p.cols() == z.cols(), "distributions: shapes differ");
   // log P(z) = Σ_i z_i ℓ_i − softplus(ℓ_i)
   log_p = (z.array() * logits.array() - softplus(logits.array())).colwise().sum().matrix();
 }
@@ -270,14 +261,14 @@ void Bernoulli<Scalar>::logPmfBackward(const typename T::In& z, const typename T
                                        const typename T::RowIn& grad_log_p, typename T::Out grad_logits) {
   checkSameShape(logits, z);
   checkSameShape(grad_logits, z);
-  SKILLSPACE_DIST_CHECK(grad_log_p.cols() == z.cols());
+  SKILLSPACE_CHECK(grad_log_p.cols() == z.cols(), "distributions: shapes differ");
   // ∂ log P/∂ℓ_i = z_i − σ(ℓ_i)
   grad_logits.array() += (z.array() - sigmoid(logits.array())).rowwise() * grad_log_p.array();
 }
 
 template <typename Scalar>
 void Bernoulli<Scalar>::entropy(const typename T::In& logits, typename T::RowOut h) {
-  SKILLSPACE_DIST_CHECK(h.cols() == logits.cols());
+  SKILLSPACE_CHECK(h.cols() == logits.cols(), "distributions: shapes differ");
   // H = Σ_i softplus(ℓ_i) − σ(ℓ_i) ℓ_i
   h = (softplus(logits.array()) - sigmoid(logits.array()) * logits.array()).colwise().sum().matrix();
 }
@@ -286,7 +277,7 @@ template <typename Scalar>
 void Bernoulli<Scalar>::entropyBackward(const typename T::In& logits, const typename T::RowIn& grad_h,
                                         typename T::Out grad_logits) {
   checkSameShape(grad_logits, logits);
-  SKILLSPACE_DIST_CHECK(grad_h.cols() == logits.cols());
+  SKILLSPACE_CHECK(grad_h.cols() == logits.cols(), "distributions: shapes differ");
   // ∂H/∂ℓ_i = −ℓ_i σ(ℓ_i) σ(−ℓ_i)
   grad_logits.array() -=
       (logits.array() * sigmoid(logits.array()) * sigmoid(-logits.array())).rowwise() * grad_h.array();
@@ -296,7 +287,7 @@ template <typename Scalar>
 void Bernoulli<Scalar>::kl(const typename T::In& logits_p, const typename T::In& logits_q,
                            typename T::RowOut kl) {
   checkSameShape(logits_q, logits_p);
-  SKILLSPACE_DIST_CHECK(kl.cols() == logits_p.cols());
+  SKILLSPACE_CHECK(kl.cols() == logits_p.cols(), "distributions: shapes differ");
   const auto lp = logits_p.array();
   const auto lq = logits_q.array();
   // KL = Σ_i p (log p − log q) + (1−p)(log(1−p) − log(1−q)),  log p = −softplus(−ℓ), log(1−p) = −softplus(ℓ)
@@ -311,7 +302,7 @@ void Bernoulli<Scalar>::klBackward(const typename T::In& logits_p, const typenam
                                    const typename T::RowIn& grad_kl, typename T::Out grad_logits_p,
                                    typename T::Out grad_logits_q) {
   checkSameShape(logits_q, logits_p);
-  SKILLSPACE_DIST_CHECK(grad_kl.cols() == logits_p.cols());
+  SKILLSPACE_CHECK(grad_kl.cols() == logits_p.cols(), "distributions: shapes differ");
   const auto lp = logits_p.array();
   const auto lq = logits_q.array();
   // ∂KL/∂ℓp = p (1 − p)(ℓp − ℓq)

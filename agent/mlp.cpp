@@ -4,23 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
 
+#include "dynamics/core.h"
+
 namespace skillspace::agent {
 namespace {
-
-// A broken internal invariant (wrong shapes from the calling code): abort with file:line.
-#define SKILLSPACE_MLP_CHECK(cond, msg)                                                  \
-  do {                                                                                   \
-    if (!(cond)) {                                                                       \
-      std::fprintf(stderr, "%s:%d: Mlp: %s (%s)\n", __FILE__, __LINE__, msg, #cond);     \
-      std::abort();                                                                      \
-    }                                                                                    \
-  } while (0)
 
 // Eigen's GEMM packs panels of op(A) (kc × mc) and op(B) (kc × nc) into buffers that live on the stack up
 // to EIGEN_STACK_ALLOCATION_LIMIT (128 KB) and on the heap above it. Splitting the product into tiles whose
@@ -110,7 +101,7 @@ Mlp<Scalar>::Mlp(int input_size, const std::vector<int>& hidden_sizes, int outpu
 
 template <typename Scalar>
 void Mlp<Scalar>::reserve(int max_batch) {
-  SKILLSPACE_MLP_CHECK(max_batch > 0, "max_batch must be positive");
+  SKILLSPACE_CHECK(max_batch > 0, "Mlp: max_batch must be positive");
   max_batch_ = max_batch;
   activations_.resize(sizes_.size());
   for (std::size_t l = 0; l < sizes_.size(); ++l) activations_[l].resize(sizes_[l], max_batch);
@@ -143,8 +134,8 @@ void Mlp<Scalar>::init(std::mt19937_64& rng, Scalar output_scale) {
 
 template <typename Scalar>
 typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::forward(const Eigen::Ref<const Matrix>& input) {
-  SKILLSPACE_MLP_CHECK(layerCount() > 0, "forward on an empty network");
-  SKILLSPACE_MLP_CHECK(input.rows() == inputSize(), "input rows != inputSize()");
+  SKILLSPACE_CHECK(layerCount() > 0, "Mlp: forward on an empty network");
+  SKILLSPACE_CHECK(input.rows() == inputSize(), "Mlp: input rows != inputSize()");
   const Eigen::Index n = input.cols();
   if (n > max_batch_) reserve(static_cast<int>(n));
   batch_ = static_cast<int>(n);
@@ -164,9 +155,9 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::forward(const Eigen::Ref<const
 template <typename Scalar>
 typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::backward(const Eigen::Ref<const Matrix>& grad_output,
                                                            Backprop what) {
-  SKILLSPACE_MLP_CHECK(batch_ > 0, "backward without a forward");
-  SKILLSPACE_MLP_CHECK(grad_output.rows() == outputSize() && grad_output.cols() == batch_,
-                       "grad_output must be outputSize() x (last forward's batch)");
+  SKILLSPACE_CHECK(batch_ > 0, "Mlp: backward without a forward");
+  SKILLSPACE_CHECK(grad_output.rows() == outputSize() && grad_output.cols() == batch_,
+                   "Mlp: grad_output must be outputSize() x (last forward's batch)");
   const Eigen::Index n = batch_;
   const bool param_grads = what != Backprop::kInput;
   const bool input_grad = what != Backprop::kParams;
@@ -199,45 +190,45 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::backward(const Eigen::Ref<cons
 
 template <typename Scalar>
 void Mlp<Scalar>::copyParamsFrom(const Mlp& other) {
-  SKILLSPACE_MLP_CHECK(sizes_ == other.sizes_, "copyParamsFrom a network of other layer sizes");
+  SKILLSPACE_CHECK(sizes_ == other.sizes_, "Mlp: copyParamsFrom a network of other layer sizes");
   params_ = other.params_;
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::MatrixMap Mlp<Scalar>::weights(int layer) {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return MatrixMap(params_.data() + offset_[layer], sizes_[layer + 1], sizes_[layer]);
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::weights(int layer) const {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return ConstMatrixMap(params_.data() + offset_[layer], sizes_[layer + 1], sizes_[layer]);
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::VectorMap Mlp<Scalar>::bias(int layer) {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return VectorMap(params_.data() + offset_[layer] + Eigen::Index(sizes_[layer + 1]) * sizes_[layer],
                    sizes_[layer + 1]);
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::ConstVectorMap Mlp<Scalar>::bias(int layer) const {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return ConstVectorMap(params_.data() + offset_[layer] + Eigen::Index(sizes_[layer + 1]) * sizes_[layer],
                         sizes_[layer + 1]);
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::weightGrad(int layer) const {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return ConstMatrixMap(grads_.data() + offset_[layer], sizes_[layer + 1], sizes_[layer]);
 }
 
 template <typename Scalar>
 typename Mlp<Scalar>::ConstVectorMap Mlp<Scalar>::biasGrad(int layer) const {
-  SKILLSPACE_MLP_CHECK(layer >= 0 && layer < layerCount(), "layer index out of range");
+  SKILLSPACE_CHECK(layer >= 0 && layer < layerCount(), "Mlp: layer index out of range");
   return ConstVectorMap(grads_.data() + offset_[layer] + Eigen::Index(sizes_[layer + 1]) * sizes_[layer],
                         sizes_[layer + 1]);
 }

@@ -2,23 +2,14 @@
 #include "agent/skill_learner.h"
 
 #include <cmath>
-#include <cstdlib>
-#include <cstdio>
 
 #include "agent/distributions.h"
 #include "agent/retrace.h"
+#include "dynamics/core.h"
 
 namespace skillspace::agent {
 
 namespace {
-
-#define SKILLSPACE_CHECK(cond)                                                              \
-  do {                                                                                      \
-    if (!(cond)) {                                                                          \
-      std::fprintf(stderr, "%s:%d: invariant failed: %s\n", __FILE__, __LINE__, #cond);     \
-      std::abort();                                                                         \
-    }                                                                                       \
-  } while (0)
 
 template <typename M>
 double maskedMean(const M& row, const Eigen::VectorXf& valid, double n_valid) {
@@ -204,8 +195,9 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
                                                             UpdateStats& stats) {
   const int BN = batch.columns();
   const int M = config_.retrace.action_samples;
-  SKILLSPACE_CHECK(batch.s.rows() == S_ && batch.u.rows() == A_ && batch.z.rows() == dz_);
-  SKILLSPACE_CHECK(noise.eps_next.cols() == M * BN);
+  SKILLSPACE_CHECK(batch.s.rows() == S_ && batch.u.rows() == A_ && batch.z.rows() == dz_,
+                   "SkillLearner: the batch's state, action or z size differs from the learner's");
+  SKILLSPACE_CHECK(noise.eps_next.cols() == M * BN, "SkillLearner: eps_next must have M x BN columns");
   const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
   const double alpha2 = config_.alpha2At(updates_), alpha3 = config_.alpha3;
   stats.alpha2 = alpha2;

@@ -7,14 +7,11 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
-#include <random>
 #include <string>
 
+#include "dynamics/core.h"  // Rng
+
 namespace skillspace {
-
-// Every random number comes from a seeded generator passed in (no global state).
-using Rng = std::mt19937_64;
-
 namespace dynamics {
 
 struct EnvSpec {
