@@ -101,11 +101,9 @@ class ArenaWall : public SimTK::Force::Custom::Implementation {
 
 }  // namespace
 
-struct PointMass::Impl {
+struct PointMass::Impl : SimbodyEnvironment::Simulation {
   PointMassConfig config;
   TaskLayout layout;
-  EnvSpec spec;
-  EnvCounters counters;
 
   SimTK::MultibodySystem system;
   SimTK::SimbodyMatterSubsystem matter{system};
@@ -116,8 +114,6 @@ struct PointMass::Impl {
   std::unique_ptr<SimTK::TimeStepper> stepper;
   SimTK::State default_state;
 
-  int task = 0;
-  int step_count = 0;
   bool first_reached = false;
   bool first_paid = false;
 
@@ -137,30 +133,29 @@ struct PointMass::Impl {
     default_state = system.getDefaultState();
     system.realizeModel(default_state);
 
-    if (config.integrator == "rk-merson") {
-      auto* rk = new SimTK::RungeKuttaMersonIntegrator(system);
-      rk->setAccuracy(config.accuracy);
-      rk->setMaximumStepSize(config.physics_step);
-      integ.reset(rk);
-    } else {
-      integ.reset(new SimTK::SemiExplicitEulerIntegrator(system, config.physics_step));
-    }
+    integ = makeIntegrator(system, config.integrator, config.accuracy, config.physics_step);
     integ->setReturnEveryInternalStep(false);
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
+  }
 
+  int observationSize() const { return layout.sequence ? 5 : 4; }
+
+  EnvSpec makeSpec() const {
+    EnvSpec spec;
     spec.name = "pointmass/" + config.task_set;
-    spec.observation_size = layout.sequence ? 5 : 4;
+    spec.observation_size = observationSize();
     spec.action_size = 2;
     spec.action_low = Eigen::VectorXd::Constant(2, -config.force_bound);
     spec.action_high = Eigen::VectorXd::Constant(2, config.force_bound);
     spec.task_count = static_cast<int>(layout.rewarding.size());
     spec.horizon = config.horizon;
     spec.control_period = config.control_period;
+    return spec;
   }
 
-  Eigen::VectorXd observe() const {
+  Eigen::VectorXd observe(int) const override {
     const SimTK::State& s = integ->getState();
-    Eigen::VectorXd o(spec.observation_size);
+    Eigen::VectorXd o(observationSize());
     for (int i = 0; i < 2; ++i) {
       o[i] = mob.getOneQ(s, MobilizerQIndex(i));
       o[2 + i] = mob.getOneU(s, MobilizerUIndex(i));
@@ -173,14 +168,41 @@ struct PointMass::Impl {
     const Goal& g = layout.goals[goal];
     return std::hypot(p.x() - g.x, p.y() - g.y) <= config.goal_radius;
   }
+
+  double calcReward(int task, const Eigen::Vector2d& p, bool first) const {
+    const auto& goals = layout.rewarding.at(task);
+    if (layout.sequence) return first && inside(goals[1], p) ? config.goal_reward : 0.0;
+    for (int g : goals)
+      if (inside(g, p)) return config.goal_reward;
+    return 0.0;
+  }
+
+  // SimbodyEnvironment::Simulation: the force is a DiscreteForces input on x and y.
+  SimTK::Integrator& updIntegrator() override { return *integ; }
+  void applyAction(SimTK::State& s, const Eigen::VectorXd& force) override {
+    for (int i = 0; i < 2; ++i) applied.setOneMobilityForce(s, mob, MobilizerUIndex(i), force[i]);
+  }
+  void advanceTo(double t_end) override { stepper->stepTo(t_end); }
+  void finishStep(int task, StepResult& r) override {
+    const Eigen::Vector2d p = r.observation.head<2>();
+    if (layout.sequence && !first_reached && inside(layout.rewarding[0][0], p)) {
+      first_reached = true;
+      r.observation[4] = 1.0;
+    }
+    r.reward = calcReward(task, p, first_reached);
+    if (layout.sequence && first_reached && !first_paid) {
+      r.reward += config.sequence_first_reward;
+      first_paid = true;
+    }
+  }
 };
 
-PointMass::PointMass(const PointMassConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+PointMass::PointMass(const PointMassConfig& config)
+    : SimbodyEnvironment("PointMass"), impl_(std::make_unique<Impl>(config)) {
+  setSimulation(*impl_, impl_->makeSpec());
+}
 PointMass::~PointMass() = default;
 
-const EnvSpec& PointMass::spec() const { return impl_->spec; }
-const EnvCounters& PointMass::counters() const { return impl_->counters; }
-int PointMass::task() const { return impl_->task; }
 const PointMassConfig& PointMass::getConfig() const { return impl_->config; }
 const TaskLayout& PointMass::getLayout() const { return impl_->layout; }
 std::unique_ptr<Environment> PointMass::clone() const { return std::make_unique<PointMass>(impl_->config); }
@@ -193,10 +215,8 @@ Eigen::VectorXd PointMass::reset(int task, Rng& rng) {
 }
 
 Eigen::VectorXd PointMass::resetTo(int task, const Eigen::Vector2d& p, const Eigen::Vector2d& v) {
+  checkTask(task);
   Impl& m = *impl_;
-  if (task < 0 || task >= m.spec.task_count)
-    throw std::invalid_argument("PointMass::reset: task " + std::to_string(task) + " is outside [0, " +
-                                std::to_string(m.spec.task_count) + ")");
   SimTK::State s = m.default_state;
   s.setTime(0);
   for (int i = 0; i < 2; ++i) {
@@ -207,76 +227,14 @@ Eigen::VectorXd PointMass::resetTo(int task, const Eigen::Vector2d& p, const Eig
   m.mob.setOneU(s, MobilizerUIndex(2), 0.0);
   m.applied.clearAllForces(s);
   m.stepper->initialize(s);
-  m.task = task;
-  m.step_count = 0;
   m.first_reached = false;
   m.first_paid = false;
-  ++m.counters.episodes;
-  return m.observe();
+  beginEpisode(task);
+  return m.observe(task);
 }
 
 double PointMass::calcReward(int task, const Eigen::Vector2d& p, bool first_reached) const {
-  const Impl& m = *impl_;
-  const auto& goals = m.layout.rewarding.at(task);
-  if (m.layout.sequence) return first_reached && m.inside(goals[1], p) ? m.config.goal_reward : 0.0;
-  for (int g : goals)
-    if (m.inside(g, p)) return m.config.goal_reward;
-  return 0.0;
-}
-
-StepResult PointMass::step(const Eigen::VectorXd& action) {
-  Impl& m = *impl_;
-  if (action.size() != 2)
-    throw std::invalid_argument("PointMass::step: action must have 2 components, got " + std::to_string(action.size()));
-  const double b = m.config.force_bound;
-  bool clipped = false;
-  SimTK::State& s = m.integ->updAdvancedState();
-  for (int i = 0; i < 2; ++i) {
-    double f = action[i];
-    if (!(f >= -b && f <= b)) {  // also catches NaN, which is clipped to 0
-      clipped = true;
-      f = std::isnan(f) ? 0.0 : std::clamp(f, -b, b);
-    }
-    m.applied.setOneMobilityForce(s, m.mob, MobilizerUIndex(i), f);
-  }
-  if (clipped) ++m.counters.clipped_steps;
-  ++m.counters.steps;
-
-  StepResult r;
-  try {
-    m.integ->reinitialize(SimTK::Stage::Dynamics, false);
-    m.stepper->stepTo(s.getTime() + m.config.control_period);
-  } catch (const std::exception& e) {
-    ++m.counters.simulation_errors;
-    r.observation = Eigen::VectorXd::Zero(m.spec.observation_size);
-    r.truncated = true;
-    r.truncation_reason = "simulation-error";
-    return r;
-  }
-  ++m.step_count;
-  r.observation = m.observe();
-  if (!r.observation.allFinite()) {
-    ++m.counters.non_finite_states;
-    r.observation.setZero();
-    r.truncated = true;
-    r.truncation_reason = "non-finite-state";
-    return r;
-  }
-  const Eigen::Vector2d p = r.observation.head<2>();
-  if (m.layout.sequence && !m.first_reached && m.inside(m.layout.rewarding[0][0], p)) {
-    m.first_reached = true;
-    r.observation[4] = 1.0;
-  }
-  r.reward = calcReward(m.task, p, m.first_reached);
-  if (m.layout.sequence && m.first_reached && !m.first_paid) {
-    r.reward += m.config.sequence_first_reward;
-    m.first_paid = true;
-  }
-  if (m.step_count >= m.config.horizon) {
-    r.truncated = true;
-    r.truncation_reason = "horizon";
-  }
-  return r;
+  return impl_->calcReward(task, p, first_reached);
 }
 
 Eigen::Vector2d PointMass::getPosition() const {

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "dynamics/environment.h"
+#include "dynamics/simbody_environment.h"
 
 namespace skillspace::dynamics {
 
@@ -91,20 +91,16 @@ struct TaskLayout {
 };
 TaskLayout makeTaskLayout(const PointMassConfig& config);
 
-class PointMass final : public Environment {
+// step() is SimbodyEnvironment's (dynamics/simbody_environment.h): forces clipped to ±force_bound and
+// counted, a Simbody exception or a non-finite state truncates the episode and sets isFailed().
+class PointMass final : public SimbodyEnvironment {
  public:
   explicit PointMass(const PointMassConfig& config);
   ~PointMass() override;
-  PointMass(const PointMass&) = delete;
-  PointMass& operator=(const PointMass&) = delete;
 
-  const EnvSpec& spec() const override;
+  // Starts at rest near the origin (start_noise).
   Eigen::VectorXd reset(int task, Rng& rng) override;
-  StepResult step(const Eigen::VectorXd& action) override;
   std::unique_ptr<Environment> clone() const override;
-  const EnvCounters& counters() const override;
-  int task() const override;
-
   // Starts an episode at a given position and velocity (tests and scripted rollouts).
   Eigen::VectorXd resetTo(int task, const Eigen::Vector2d& p, const Eigen::Vector2d& v);
   Eigen::Vector2d getPosition() const;

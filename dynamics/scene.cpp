@@ -66,10 +66,8 @@ class StringForce : public SimTK::Force::Custom::Implementation {
 
 }  // namespace
 
-struct ManipulationScene::Impl {
+struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
   SceneConfig config;
-  EnvSpec spec;
-  EnvCounters counters;
   std::vector<SceneTask> tasks;
   std::vector<StaticBox> boxes;
 
@@ -93,16 +91,12 @@ struct ManipulationScene::Impl {
   mutable SimTK::State scratch;  // forward kinematics and gravity compensation
 
   bool has_spring = false, has_string = false, has_rail = false;
-  int task = 0;
-  int step_count = 0;
   bool rail_engaged = false;
-  bool failed = false;
   // Reset writes into the integrator's state instead of re-initializing it: only for the fixed-step
   // integrator (the error-controlled ones would keep the previous episode's step size), after a first
   // full initialize, and never after a failure (the state may hold NaN or a half-taken step).
   bool in_place_reset = false;
   bool integ_ready = false;
-  std::string last_error;
   double rest_z = 0;
 
   explicit Impl(const SceneConfig& c) : config(c) {
@@ -146,24 +140,15 @@ struct ManipulationScene::Impl {
     system.realize(default_state, Stage::Instance);
     scratch = default_state;
 
-    if (config.integrator == "rk-merson") {
-      integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(system);
-    } else if (config.integrator == "rk3") {
-      integ = std::make_unique<SimTK::RungeKutta3Integrator>(system);
-    } else if (config.integrator == "cpodes") {
-      integ = std::make_unique<SimTK::CPodesIntegrator>(system, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
-    } else {
-      integ = std::make_unique<SimTK::SemiExplicitEulerIntegrator>(system, config.physics_step);
-    }
-    if (config.integrator != "semi-explicit-euler") {
-      integ->setAccuracy(config.accuracy);
-      integ->setMaximumStepSize(config.physics_step);
-    }
+    integ = makeIntegrator(system, config.integrator, config.accuracy, config.physics_step);
     integ->setReturnEveryInternalStep(config.track_energy);
     in_place_reset = config.integrator == "semi-explicit-euler" && config.reset_in_place;
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     rest_z = h;
+  }
 
+  EnvSpec makeSpec() const {
+    EnvSpec spec;
     spec.name = "manipulation/" + config.task_set;
     spec.observation_size = kObsSize;
     spec.action_size = kArmDofs;
@@ -176,6 +161,7 @@ struct ManipulationScene::Impl {
     spec.task_count = static_cast<int>(tasks.size());
     spec.horizon = config.horizon;
     spec.control_period = config.control_period;
+    return spec;
   }
 
   int addBox(const std::string& name, const Vec3& centre, const Vec3& half) {
@@ -248,9 +234,15 @@ struct ManipulationScene::Impl {
     return joint_forces->calcDissipatedPower(s) + contact->calcDissipatedPower(s);
   }
 
+  // SimbodyEnvironment::Simulation: the torques are DiscreteForces inputs on the arm's and fingers' joints.
+  SimTK::Integrator& updIntegrator() override { return *integ; }
+  void applyAction(SimTK::State& s, const Eigen::VectorXd& torque) override {
+    for (int j = 0; j < kArmDofs; ++j)
+      applied.setOneMobilityForce(s, arm.joints[j], SimTK::MobilizerUIndex(0), torque[j]);
+  }
   // One control period. With track_energy the integrator returns after every internal step and
   // E_diss += ½ (P_k + P_k+1) Δt (trapezoid; the error is O(Δt²) of the error-controlled steps).
-  void advance(double t_end) {
+  void advanceTo(double t_end) override {
     if (!config.track_energy) {
       stepper->stepTo(t_end);
       return;
@@ -290,11 +282,9 @@ struct ManipulationScene::Impl {
     applied.clearAllForces(s);
   }
 
-  Eigen::VectorXd start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
-    if (t < 0 || t >= spec.task_count)
-      throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
-                                  std::to_string(spec.task_count) + ")");
-    if (in_place_reset && integ_ready && !failed) {
+  // Sets the episode's first state; `healthy`: the previous episode did not fail.
+  void start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK, bool healthy) {
+    if (in_place_reset && integ_ready && healthy) {
       // Reset in place (fixed-step integrator, healthy previous episode): overwrite every q, u, time and
       // discrete input of the integrator's own state and restart its continuous interval. This skips
       // Integrator::initialize's two State copies, forced projection, initialization events and two
@@ -314,16 +304,11 @@ struct ManipulationScene::Impl {
     }
     dissipated = 0;
     if (config.track_energy) power = calcPower(getState());
-    task = t;
-    step_count = 0;
-    failed = false;
     rest_z = X_GK.p()[2];
     if (tasks[t].rail || tasks[t].on_table) rest_z = tasks[t].start[2];
-    ++counters.episodes;
-    return observe();
   }
 
-  Eigen::VectorXd observe() const {
+  Eigen::VectorXd observe(int t) const override {
     const SimTK::State& s = getState();
     Eigen::VectorXd o(kObsSize);
     for (int j = 0; j < kArmJoints; ++j) {
@@ -338,7 +323,7 @@ struct ManipulationScene::Impl {
     const Transform& X_GK = block.getBodyTransform(s);
     const SimTK::Quaternion quat = X_GK.R().convertRotationToQuaternion();
     const Vec3 v_GK = block.getBodyOriginVelocity(s);
-    const Vec3& g = tasks[task].goal;
+    const Vec3& g = tasks[t].goal;
     for (int i = 0; i < 3; ++i) {
       o[kObsEndEffector + i] = p_GE[i];
       o[kObsBlockPosition + i] = X_GK.p()[i];
@@ -377,14 +362,19 @@ struct ManipulationScene::Impl {
     system.realize(s, Stage::Velocity);
     integ->reinitialize(Stage::Instance, false);
   }
+
+  void finishStep(int t, StepResult& r) override {
+    releaseRailIfHigh();
+    r.reward = calcReward(t, r.observation);
+  }
 };
 
-ManipulationScene::ManipulationScene(const SceneConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+ManipulationScene::ManipulationScene(const SceneConfig& config)
+    : SimbodyEnvironment("ManipulationScene"), impl_(std::make_unique<Impl>(config)) {
+  setSimulation(*impl_, impl_->makeSpec());
+}
 ManipulationScene::~ManipulationScene() = default;
 
-const EnvSpec& ManipulationScene::spec() const { return impl_->spec; }
-const EnvCounters& ManipulationScene::counters() const { return impl_->counters; }
-int ManipulationScene::task() const { return impl_->task; }
 const SceneConfig& ManipulationScene::getConfig() const { return impl_->config; }
 const SceneTask& ManipulationScene::getTask(int t) const { return impl_->tasks.at(t); }
 const std::vector<StaticBox>& ManipulationScene::getBoxes() const { return impl_->boxes; }
@@ -393,8 +383,7 @@ const SimTK::State& ManipulationScene::getState() const { return impl_->getState
 const SimTK::MultibodySystem& ManipulationScene::getSystem() const { return impl_->system; }
 const ManipulationContact& ManipulationScene::getContact() const { return *impl_->contact; }
 const SimTK::Integrator& ManipulationScene::getIntegrator() const { return *impl_->integ; }
-const std::string& ManipulationScene::getLastError() const { return impl_->last_error; }
-Eigen::VectorXd ManipulationScene::observe() const { return impl_->observe(); }
+Eigen::VectorXd ManipulationScene::observe() const { return impl_->observe(task()); }
 double ManipulationScene::calcReward(int t, const Eigen::VectorXd& o) const { return impl_->calcReward(t, o); }
 bool ManipulationScene::isRailEngaged() const { return impl_->rail_engaged; }
 std::unique_ptr<Environment> ManipulationScene::clone() const {
@@ -402,10 +391,8 @@ std::unique_ptr<Environment> ManipulationScene::clone() const {
 }
 
 Eigen::VectorXd ManipulationScene::reset(int t, Rng& rng) {
-  Impl& m = *impl_;
-  if (t < 0 || t >= m.spec.task_count)
-    throw std::invalid_argument("ManipulationScene::reset: task " + std::to_string(t) + " is outside [0, " +
-                                std::to_string(m.spec.task_count) + ")");
+  checkTask(t);
+  const Impl& m = *impl_;
   std::normal_distribution<double> n(0.0, 1.0);
   const double sigma = m.config.start_noise;
   auto q = getHomePose();
@@ -423,75 +410,14 @@ Eigen::VectorXd ManipulationScene::reset(int t, Rng& rng) {
   } else if (!tk.rail) {
     p[0] += sigma * n(rng), p[1] += sigma * n(rng);
   }
-  return m.start(t, q, Transform(p));
+  return resetTo(t, q, Transform(p));
 }
 
 Eigen::VectorXd ManipulationScene::resetTo(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK) {
-  return impl_->start(t, q, X_GK);
-}
-
-StepResult ManipulationScene::step(const Eigen::VectorXd& action) {
-  Impl& m = *impl_;
-  if (action.size() != kArmDofs)
-    throw std::invalid_argument("ManipulationScene::step: action must have 9 components, got " +
-                                std::to_string(action.size()));
-  StepResult r;
-  if (m.failed) {  // a failed episode stays truncated until the next reset
-    r.observation = Eigen::VectorXd::Zero(kObsSize);
-    r.truncated = true;
-    r.truncation_reason = "simulation-error";
-    return r;
-  }
-  bool clipped = false;
-  SimTK::State& s = m.integ->updAdvancedState();
-  for (int j = 0; j < kArmDofs; ++j) {
-    const double lo = m.spec.action_low[j], hi = m.spec.action_high[j];
-    double a = action[j];
-    if (!(a >= lo && a <= hi)) {  // also catches NaN, which is clipped to 0
-      clipped = true;
-      a = std::isnan(a) ? 0.0 : std::clamp(a, lo, hi);
-    }
-    m.applied.setOneMobilityForce(s, m.arm.joints[j], SimTK::MobilizerUIndex(0), a);
-  }
-  if (clipped) ++m.counters.clipped_steps;
-  ++m.counters.steps;
-  try {
-    m.integ->reinitialize(Stage::Dynamics, false);
-    m.advance(s.getTime() + m.config.control_period);
-  } catch (const std::exception& e) {
-    m.last_error = e.what();
-    ++m.counters.simulation_errors;
-    m.failed = true;
-    r.observation = Eigen::VectorXd::Zero(kObsSize);
-    r.truncated = true;
-    r.truncation_reason = "simulation-error";
-    return r;
-  }
-  ++m.step_count;
-  r.observation = m.observe();
-  if (!r.observation.allFinite()) {
-    ++m.counters.non_finite_states;
-    m.failed = true;
-    r.observation.setZero();
-    r.truncated = true;
-    r.truncation_reason = "non-finite-state";
-    return r;
-  }
-  try {
-    m.releaseRailIfHigh();
-  } catch (const std::exception&) {
-    ++m.counters.simulation_errors;
-    m.failed = true;
-    r.truncated = true;
-    r.truncation_reason = "simulation-error";
-    return r;
-  }
-  r.reward = m.calcReward(m.task, r.observation);
-  if (m.step_count >= m.config.horizon) {
-    r.truncated = true;
-    r.truncation_reason = "horizon";
-  }
-  return r;
+  checkTask(t);
+  impl_->start(t, q, X_GK, !isFailed());
+  beginEpisode(t);
+  return impl_->observe(t);
 }
 
 SimTK::Transform ManipulationScene::getBlockTransform() const { return impl_->block.getBodyTransform(getState()); }

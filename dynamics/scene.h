@@ -34,8 +34,8 @@
 #include <vector>
 
 #include "dynamics/arm.h"
-#include "dynamics/environment.h"
 #include "dynamics/manipulation_contact.h"
+#include "dynamics/simbody_environment.h"
 
 namespace skillspace::dynamics {
 
@@ -123,20 +123,18 @@ struct SceneTask {
   bool on_table = false;            // block spawned on the table top
 };
 
-class ManipulationScene final : public Environment {
+// step() is SimbodyEnvironment's (dynamics/simbody_environment.h): torques clipped and counted, a
+// Simbody exception (also from the rail's release) or a non-finite state truncates the episode and sets
+// isFailed(); the next reset then runs a full Integrator::initialize.
+class ManipulationScene final : public SimbodyEnvironment {
  public:
   explicit ManipulationScene(const SceneConfig& config);
   ~ManipulationScene() override;
-  ManipulationScene(const ManipulationScene&) = delete;
-  ManipulationScene& operator=(const ManipulationScene&) = delete;
 
-  const EnvSpec& spec() const override;
+  // Starts task `task` with noise: start_noise (rad) on the arm's joints and, on the block, start_noise (m),
+  // a random angle on the spawn ring or a random place in the table's ±6 cm square (a rail's block: none).
   Eigen::VectorXd reset(int task, Rng& rng) override;
-  StepResult step(const Eigen::VectorXd& action) override;
   std::unique_ptr<Environment> clone() const override;
-  const EnvCounters& counters() const override;
-  int task() const override;
-
   // Starts an episode with a given arm pose (u = 0) and block pose (at rest).
   Eigen::VectorXd resetTo(int task, const std::array<double, kArmDofs>& q, const SimTK::Transform& X_GK);
   const SceneConfig& getConfig() const;
@@ -147,7 +145,6 @@ class ManipulationScene final : public Environment {
   const SimTK::MultibodySystem& getSystem() const;
   const ManipulationContact& getContact() const;
   const SimTK::Integrator& getIntegrator() const;  // step counts for benchmarks
-  const std::string& getLastError() const;         // the last Simbody exception's message
   Eigen::VectorXd observe() const;
   double calcReward(int task, const Eigen::VectorXd& observation) const;
   SimTK::Transform getBlockTransform() const;

@@ -12,6 +12,7 @@
 using skillspace::Rng;
 using skillspace::dynamics::PointMass;
 using skillspace::dynamics::PointMassConfig;
+using skillspace::dynamics::StepResult;
 
 namespace {
 
@@ -207,6 +208,46 @@ TEST(PointMass, ArenaWallPushesBack) {
   // Energy: ½ m v² = ½ k p² → penetration p = v √(m/k).
   EXPECT_NEAR(max_x, c.arena_half_width + 1.0 * std::sqrt(c.mass / c.wall_stiffness), 0.02);
   EXPECT_LT(env.getVelocity()[0], 0.0);
+}
+
+// A blow-up: the arena wall at 1e9 N/m under fixed 0.1 s steps of semi-explicit Euler (h² k/m = 1e7, far
+// beyond the explicit stability limit 4) multiplies the penetration by ~1e7 a step until it overflows. The
+// step that sees the non-finite state truncates the episode, counts it once and marks it failed; the
+// failed episode stays truncated without integrating the state again, and the next reset clears it.
+TEST(PointMass, NonFiniteStateTruncatesTheEpisodeAndFailsItUntilTheNextReset) {
+  PointMassConfig c;
+  c.integrator = "semi-explicit-euler", c.wall_stiffness = 1e9, c.horizon = 1000;
+  PointMass env(c);
+  env.resetTo(0, {c.arena_half_width + 0.5, 0}, {0, 0});  // 0.5 m into the wall
+  StepResult r;
+  int steps = 0;
+  while (!r.truncated && steps < c.horizon) {
+    r = env.step(Eigen::Vector2d::Zero());
+    ++steps;
+  }
+  ASSERT_TRUE(r.truncated);
+  EXPECT_EQ(r.truncation_reason, "non-finite-state");
+  EXPECT_LT(steps, 100);
+  EXPECT_TRUE(env.isFailed());
+  EXPECT_TRUE(r.observation.isZero());
+  EXPECT_EQ(env.counters().non_finite_states, 1);
+  EXPECT_EQ(env.counters().simulation_errors, 0);
+  EXPECT_EQ(env.counters().steps, steps);
+
+  const StepResult again = env.step(Eigen::Vector2d::Zero());
+  EXPECT_TRUE(again.truncated);
+  EXPECT_EQ(again.truncation_reason, "simulation-error");
+  EXPECT_TRUE(again.observation.isZero());
+  EXPECT_EQ(env.counters().steps, steps);  // not integrated, not counted again
+  EXPECT_EQ(env.counters().non_finite_states, 1);
+
+  Rng rng(1);
+  env.reset(0, rng);
+  EXPECT_FALSE(env.isFailed());
+  const StepResult next = env.step(Eigen::Vector2d(0.5, 0.5));
+  EXPECT_FALSE(next.truncated);
+  EXPECT_TRUE(next.observation.allFinite());
+  EXPECT_EQ(env.counters().non_finite_states, 1);
 }
 
 TEST(PointMass, ResetIsReproducibleForTheSameSeed) {
