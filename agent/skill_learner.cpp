@@ -121,15 +121,18 @@ void SkillLearnerT<Scalar>::buildPolicyInput(const Eigen::Ref<const Matrix>& s, 
   if (cond_ > 0) x.bottomRows(cond_) = cond;
 }
 
-// Rows [S + A + d_z, S + A + d_z + T) of a critic input block: one-hot(t) (nothing for flat).
+// The critic's input layout, one column per replayed step: [s; a; z; one-hot(t)] (rows S, A, d_z, T; no z
+// for task-id and flat, no t for flat). Writes every row of the BN columns `x` but the action rows, which the
+// caller fills (replayed, sampled or fresh actions).
 template <typename Scalar>
-void SkillLearnerT<Scalar>::taskOneHot(const ReplayBatch& batch, int rows_offset, Matrix& x) const {
+void SkillLearnerT<Scalar>::criticInput(const ReplayBatch& batch, const Eigen::Ref<const Matrix>& s,
+                                        const Eigen::Ref<const Matrix>& z, Eigen::Ref<Matrix> x) const {
+  x.topRows(S_) = s;
+  if (dz_ > 0) x.middleRows(S_ + A_, dz_) = z;
   if (config_.variant == Variant::kFlat) return;
-  const int BN = batch.columns();
-  const int reps = static_cast<int>(x.cols()) / BN;
+  const int rows_offset = S_ + A_ + dz_;
   x.middleRows(rows_offset, T_).setZero();
-  for (int r = 0; r < reps; ++r)
-    for (int i = 0; i < BN; ++i) x(rows_offset + batch.task[i], r * BN + i) = Scalar(1);
+  for (int i = 0; i < batch.columns(); ++i) x(rows_offset + batch.task[i], i) = Scalar(1);
 }
 
 template <typename Scalar>
@@ -287,18 +290,12 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   crit_tgt_in_.resize(in_rows, (M + 1) * BN);
   for (int m = 0; m < M; ++m) {
     auto blk = crit_tgt_in_.middleCols(m * BN, BN);
-    blk.topRows(S_) = s_next_;
+    criticInput(batch, s_next_, cond_b_, blk);
     blk.middleRows(S_, A_) =
         pol_next_mean_ + (pol_next_log_std_.array().exp() * noise.eps_next.middleCols(m * BN, BN).array()).matrix();
-    if (dz_ > 0) blk.middleRows(S_ + A_, dz_) = cond_b_;
   }
-  {
-    auto blk = crit_tgt_in_.middleCols(M * BN, BN);
-    blk.topRows(S_) = s_;
-    blk.middleRows(S_, A_) = u_;
-    if (dz_ > 0) blk.middleRows(S_ + A_, dz_) = cond_b_;
-  }
-  taskOneHot(batch, S_ + A_ + dz_, crit_tgt_in_);
+  criticInput(batch, s_, cond_b_, crit_tgt_in_.middleCols(M * BN, BN));
+  crit_tgt_in_.middleCols(M * BN, BN).middleRows(S_, A_) = u_;
   {
     const auto q_all = critic_target_.forward(crit_tgt_in_);
     v_next_f_.resize(BN);
@@ -316,10 +313,8 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
 
   // L(ω) = ½ mean_j (Q_ω(s_j, u_j; z, t) − Q_ret_j)²   (A.2)
   crit_in_.resize(in_rows, BN);
-  crit_in_.topRows(S_) = s_;
+  criticInput(batch, s_, cond_b_, crit_in_);
   crit_in_.middleRows(S_, A_) = u_;
-  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = cond_b_;
-  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
   const auto q = critic_.forward(crit_in_);
   q_grad_.resize(1, BN);
   double loss = 0, abs_q = 0;
@@ -458,10 +453,8 @@ double SkillLearnerT<Scalar>::actorPass(const ReplayBatch& batch, const UpdateNo
   // mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]]   (eq. 5, 14)
   const int in_rows = critic_.inputSize();
   crit_in_.resize(in_rows, BN);
-  crit_in_.topRows(S_) = s_;
+  criticInput(batch, s_, cond, crit_in_);
   crit_in_.middleRows(S_, A_) = a_new_;
-  if (dz_ > 0) crit_in_.middleRows(S_ + A_, dz_) = cond;
-  taskOneHot(batch, S_ + A_ + dz_, crit_in_);
   const auto q = critic_.forward(crit_in_);
   row_b_.resize(BN);
   DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);

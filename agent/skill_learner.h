@@ -163,7 +163,8 @@ class SkillLearnerT {
 
  private:
   void buildPolicyInput(const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& cond, Matrix& x) const;
-  void taskOneHot(const ReplayBatch& batch, int rows_offset, Matrix& x) const;
+  void criticInput(const ReplayBatch& batch, const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& z,
+                   Eigen::Ref<Matrix> x) const;
   void headToDistribution(const Eigen::Ref<const Matrix>& raw, Matrix& mean, Matrix& log_std) const;
   void latentFromBatch(const ReplayBatch& batch, Matrix& cond) const;
   void embeddingForward(Matrix& params_per_task) const;  // on a mutable copy: const queries

@@ -9,14 +9,9 @@ here=$(cd "$(dirname "$0")" && pwd)
 [[ $# -ge 4 ]] || { sed -n '2,6p' "$0" >&2; exit 2; }
 study=$1 out=$2 seeds=$3
 shift 3
-combos=("")
-for axis in "$@"; do
-  key=${axis%%=*} values=${axis#*=}
-  next=()
-  IFS=, read -ra vals <<< "$values"
-  for c in "${combos[@]}"; do for v in "${vals[@]}"; do next+=("${c:+$c;}$key=$v"); done; done
-  combos=("${next[@]}")
-done
+# shellcheck source=combinations.sh
+source "$here/combinations.sh"
+combinations "$@"
 for c in "${combos[@]}"; do
   name=${c//;/,}
   args=()

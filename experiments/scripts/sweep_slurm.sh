@@ -38,15 +38,9 @@ expand() {  # 0-2,5 -> 0 1 2 5
     if [[ $part == *-* ]]; then seq "${part%-*}" "${part#*-}"; else echo "$part"; fi
   done
 }
-combos=("")
-for axis in "${axes[@]}"; do
-  [[ $axis == *=* ]] || { echo "sweep_slurm: axis '$axis' is not key=v1,v2,..." >&2; exit 2; }
-  key=${axis%%=*} values=${axis#*=}
-  next=()
-  IFS=, read -ra vals <<< "$values"
-  for c in "${combos[@]}"; do for v in "${vals[@]}"; do next+=("${c:+$c;}$key=$v"); done; done
-  combos=("${next[@]}")
-done
+# shellcheck source=combinations.sh
+source "$here/combinations.sh"
+combinations "${axes[@]}"
 mapfile -t seed_list < <(expand "$seeds")
 
 mkdir -p "$out/.slurm/logs"
