@@ -30,7 +30,7 @@ void PointMassConfig::validate() const {
       throw std::invalid_argument("sequence_first and sequence_second must differ, both are " +
                                   std::to_string(sequence_first));
   }
-  if (integrator == "semi-explicit-euler" && physics_step > control_period)
+  if (integrator == Integrator::kSemiExplicitEuler && physics_step > control_period)
     throw std::invalid_argument("physics_step must be <= control_period (" +
                                 std::to_string(control_period) + ") for the fixed-step integrator, got " +
                                 std::to_string(physics_step));

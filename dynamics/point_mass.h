@@ -36,7 +36,7 @@ struct PointMassConfig {
   double force_bound = 1.0;       // N, each component clipped to [−bound, bound]
   double control_period = 0.1;    // s per step
   int horizon = 50;               // steps per episode
-  std::string integrator = "rk-merson";  // rk-merson (error-controlled) | semi-explicit-euler (fixed step)
+  Integrator integrator = Integrator::kRkMerson;  // makeIntegrator (dynamics/simbody_environment.h)
   double accuracy = 1e-6;         // relative accuracy of the error-controlled integrator
   double physics_step = 0.1;      // s: maximum (rk-merson) or fixed (semi-explicit-euler) step
   double goal_distance = 0.8;     // m from the start to each goal centre
@@ -60,7 +60,7 @@ struct PointMassConfig {
     v.field("force_bound", force_bound, 1e-6, 1e3);
     v.field("control_period", control_period, 1e-4, 10.0);
     v.field("horizon", horizon, 1, 100000);
-    v.field("integrator", integrator, {"rk-merson", "semi-explicit-euler"});
+    v.field("integrator", integrator);
     v.field("accuracy", accuracy, 1e-14, 1e-1);
     v.field("physics_step", physics_step, 1e-6, 10.0);
     v.field("goal_distance", goal_distance, 0.0, 1e3);

@@ -32,7 +32,7 @@ void SceneConfig::validate() const {
   getTaskSetScenes(task_set);
   arm.validate();
   contact.validate();
-  if (integrator == "semi-explicit-euler" && physics_step > control_period)
+  if (integrator == Integrator::kSemiExplicitEuler && physics_step > control_period)
     throw std::invalid_argument("env.physics_step must be <= env.control_period (" + std::to_string(control_period) +
                                 ") for the fixed-step integrator, got " + std::to_string(physics_step));
 }
@@ -142,7 +142,7 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
 
     integ = makeIntegrator(system, config.integrator, config.accuracy, config.physics_step);
     integ->setReturnEveryInternalStep(config.track_energy);
-    in_place_reset = config.integrator == "semi-explicit-euler" && config.reset_in_place;
+    in_place_reset = config.integrator == Integrator::kSemiExplicitEuler && config.reset_in_place;
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     rest_z = h;
   }
@@ -186,15 +186,15 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
       t.scene = name;
       t.start = start, t.goal = goal, t.anchor = start;
       if (name == "spring-to-goal") {
-        t.reward = "goal-shaped", t.spring = true;
+        t.reward = SceneReward::kGoalShaped, t.spring = true;
       } else if (name == "wall-to-goal") {
-        t.reward = "goal-shaped";
+        t.reward = SceneReward::kGoalShaped;
         t.boxes.push_back(addBox("wall", Vec3(cx, cy, wall_h), Vec3(0.06, 0.01, wall_h)));
       } else if (name == "spring-wall") {
-        t.reward = "sparse", t.string = true;
+        t.reward = SceneReward::kSparse, t.string = true;
         t.boxes.push_back(addBox("wall", Vec3(cx, cy, wall_h), Vec3(0.06, 0.01, wall_h)));
       } else if (name == "push-to-goal" || name == "l-wall") {
-        t.reward = name == "l-wall" ? "sparse" : "goal-shaped";
+        t.reward = name == "l-wall" ? SceneReward::kSparse : SceneReward::kGoalShaped;
         t.goal = Vec3(cx, cy, h);
         t.start = Vec3(cx - c.ring_radius, cy, h);
         t.ring_start = true;
@@ -204,22 +204,22 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
           t.boxes.push_back(addBox("l-wall-east", Vec3(cx + 0.08, cy, wall_h), Vec3(0.01, 0.09, wall_h)));
         }
       } else if (name == "lift") {
-        t.reward = "lift-shaped";
+        t.reward = SceneReward::kLiftShaped;
         t.start = Vec3(cx, cy, h);
         t.goal = Vec3(cx, cy, h + c.lift_height);
       } else if (name == "rail-lift" || name == "rail-push") {
         t.rail = true;
         t.start = Vec3(c.rail_x, cy, h);
         if (name == "rail-lift") {
-          t.reward = "lift-shaped";
+          t.reward = SceneReward::kLiftShaped;
           t.goal = Vec3(c.rail_x, cy, c.table_height + h);
         } else {
-          t.reward = "rail-push";
+          t.reward = SceneReward::kRailPush;
           t.goal = table_top;
           t.boxes.push_back(addBox("table", table_centre, table_half));
         }
       } else if (name == "table-push") {
-        t.reward = "goal-shaped";
+        t.reward = SceneReward::kGoalShaped;
         t.goal = table_top;
         t.start = table_top;
         t.on_table = true;
@@ -342,9 +342,9 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
     const bool three_d = tk.scene == "table-push" || tk.scene == "rail-push";
     const double d = three_d ? (p - g).norm() : (p - g).head<2>().norm();
     const double rho = config.goal_radius;
-    if (tk.reward == "goal-shaped") return (d <= rho ? 1.0 : 0.0) + 0.5 * (1 - std::tanh(10 * d)) + reach;
-    if (tk.reward == "sparse") return d <= rho ? 1.0 : 0.0;
-    if (tk.reward == "rail-push") return (d <= rho ? 1.0 : 0.0) + 0.2 * (1 - std::tanh(10 * d));
+    if (tk.reward == SceneReward::kGoalShaped) return (d <= rho ? 1.0 : 0.0) + 0.5 * (1 - std::tanh(10 * d)) + reach;
+    if (tk.reward == SceneReward::kSparse) return d <= rho ? 1.0 : 0.0;
+    if (tk.reward == SceneReward::kRailPush) return (d <= rho ? 1.0 : 0.0) + 0.2 * (1 - std::tanh(10 * d));
     // lift-shaped: h above the rest height, h_lift the threshold (rail-lift: the release height)
     const double h_lift = tk.scene == "rail-lift" ? config.table_height : config.lift_height;
     const double h = p[2] - rest_z;

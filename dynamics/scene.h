@@ -52,7 +52,7 @@ struct SceneConfig {
   std::string task_set = "pretrain-spring-wall";
   double control_period = 0.05;   // s (20 Hz)
   int horizon = 200;              // control steps per episode
-  std::string integrator = "semi-explicit-euler";  // semi-explicit-euler | rk-merson | rk3 | cpodes
+  Integrator integrator = Integrator::kSemiExplicitEuler;  // makeIntegrator (dynamics/simbody_environment.h)
   double accuracy = 1e-3;         // error-controlled integrators
   double physics_step = 0.001;    // s: the fixed step, or the maximum step (error-controlled)
   double gravity = 9.81;          // m/s²
@@ -83,7 +83,7 @@ struct SceneConfig {
              "push-to-goal", "lift", "rail-lift", "table-push", "spring-wall", "l-wall", "rail-push"});
     v.field("control_period", control_period, 1e-3, 1.0);
     v.field("horizon", horizon, 1, 100000);
-    v.field("integrator", integrator, {"rk-merson", "rk3", "semi-explicit-euler", "cpodes"});
+    v.field("integrator", integrator);
     v.field("accuracy", accuracy, 1e-14, 1e-1);
     v.field("physics_step", physics_step, 1e-6, 1.0);
     v.field("gravity", gravity, 0.0, 100.0);
@@ -111,9 +111,14 @@ struct SceneConfig {
 };
 
 // What one task's scene contains (the builder's description; also used by the renderer).
+// A task's reward (dynamics/README.md, "Observation, action, rewards"): goal-shaped, lift-shaped, sparse, rail-push.
+enum class SceneReward { kGoalShaped, kLiftShaped, kSparse, kRailPush };
+SKILLSPACE_CHOICES(SceneReward, {SceneReward::kGoalShaped, "goal-shaped"}, {SceneReward::kLiftShaped, "lift-shaped"},
+                   {SceneReward::kSparse, "sparse"}, {SceneReward::kRailPush, "rail-push"})
+
 struct SceneTask {
   std::string scene;
-  std::string reward;               // goal-shaped | lift-shaped | sparse | rail-push
+  SceneReward reward = SceneReward::kGoalShaped;
   std::vector<int> boxes;           // indices into ManipulationScene::getBoxes()
   bool spring = false, string = false, rail = false;
   SimTK::Vec3 start;                // block centre at rest (before noise)

@@ -177,7 +177,7 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
   o = env.observe();
   const Eigen::Vector3d b = o.segment<3>(kObsBlockPosition), g = o.segment<3>(kObsGoal);
   const SceneTask& task = env.getTask(env.task());
-  const bool planar = task.reward != "rail-push" && task.scene != "table-push";
+  const bool planar = task.reward != SceneReward::kRailPush && task.scene != "table-push";
   r.final_goal_distance = planar ? (b - g).head<2>().norm() : (b - g).norm();
   r.final_block_rise = b[2] - z0;
   return r;

@@ -22,19 +22,17 @@ StepResult truncatedByFailure(int observation_size, const char* reason) {
 
 }  // namespace
 
-std::unique_ptr<SimTK::Integrator> makeIntegrator(SimTK::MultibodySystem& system, const std::string& name,
+std::unique_ptr<SimTK::Integrator> makeIntegrator(SimTK::MultibodySystem& system, Integrator integrator,
                                                   double accuracy, double physics_step) {
   std::unique_ptr<SimTK::Integrator> integ;
-  if (name == "semi-explicit-euler")
-    return std::make_unique<SimTK::SemiExplicitEulerIntegrator>(system, physics_step);
-  if (name == "rk-merson")
-    integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(system);
-  else if (name == "rk3")
-    integ = std::make_unique<SimTK::RungeKutta3Integrator>(system);
-  else if (name == "cpodes")
-    integ = std::make_unique<SimTK::CPodesIntegrator>(system, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
-  else
-    throw std::invalid_argument("integrator: unknown integrator \"" + name + "\"");
+  switch (integrator) {
+    case Integrator::kSemiExplicitEuler: return std::make_unique<SimTK::SemiExplicitEulerIntegrator>(system, physics_step);
+    case Integrator::kRkMerson: integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(system); break;
+    case Integrator::kRk3: integ = std::make_unique<SimTK::RungeKutta3Integrator>(system); break;
+    case Integrator::kCpodes:
+      integ = std::make_unique<SimTK::CPodesIntegrator>(system, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
+      break;
+  }
   integ->setAccuracy(accuracy);
   integ->setMaximumStepSize(physics_step);
   return integ;

@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "dynamics/choice.h"
 #include "dynamics/environment.h"
 
 namespace SimTK {
@@ -17,9 +18,13 @@ class State;
 
 namespace skillspace::dynamics {
 
-// The integrator called `name`: "semi-explicit-euler" takes fixed steps of `physics_step`; "rk-merson",
-// "rk3" and "cpodes" (BDF, Newton) are error-controlled at `accuracy` with steps of at most `physics_step`.
-std::unique_ptr<SimTK::Integrator> makeIntegrator(SimTK::MultibodySystem& system, const std::string& name,
+// The integrators of env.integrator: semi-explicit-euler takes fixed steps of `physics_step`; rk-merson,
+// rk3 and cpodes (BDF, Newton) are error-controlled at `accuracy` with steps of at most `physics_step`.
+enum class Integrator { kSemiExplicitEuler, kRkMerson, kRk3, kCpodes };
+SKILLSPACE_CHOICES(Integrator, {Integrator::kSemiExplicitEuler, "semi-explicit-euler"},
+                   {Integrator::kRkMerson, "rk-merson"}, {Integrator::kRk3, "rk3"}, {Integrator::kCpodes, "cpodes"})
+
+std::unique_ptr<SimTK::Integrator> makeIntegrator(SimTK::MultibodySystem& system, Integrator integrator,
                                                   double accuracy, double physics_step);
 
 // An Environment whose episode a Simbody integrator advances. It owns the spec, the counters and the

@@ -28,11 +28,11 @@ double median(std::vector<double> v) {
 void benchPointMass(const BenchOptions& o, std::ostream& out) {
   if (o.csv) out << "scene,integrator,control_steps_per_s,reset_us\n";
   else out << "point mass (random forces, 0.1 s control period), median of " << o.repeats << " repeats\n";
-  for (const std::string integrator : {"rk-merson", "semi-explicit-euler"}) {
+  for (const dynamics::Integrator integrator : {dynamics::Integrator::kRkMerson, dynamics::Integrator::kSemiExplicitEuler}) {
     dynamics::PointMassConfig c;
     c.task_set = "four-directions";
     c.integrator = integrator;
-    c.physics_step = integrator == "rk-merson" ? 0.1 : 0.01;
+    c.physics_step = integrator == dynamics::Integrator::kRkMerson ? 0.1 : 0.01;
     dynamics::PointMass env(c);
     Rng rng(1);
     std::uniform_real_distribution<double> u(-1, 1);
@@ -57,11 +57,11 @@ void benchPointMass(const BenchOptions& o, std::ostream& out) {
       reset_us.push_back(1e6 * reset_time / episodes);
     }
     if (o.csv) {
-      out << "pointmass," << integrator << "," << reports::formatNumber(median(steps_per_s)) << ","
+      out << "pointmass," << toString(integrator) << "," << reports::formatNumber(median(steps_per_s)) << ","
           << reports::formatNumber(median(reset_us)) << "\n";
     } else {
       char buf[256];
-      std::snprintf(buf, sizeof buf, "  %-20s %10.0f control steps/s   reset %.1f us\n", integrator.c_str(),
+      std::snprintf(buf, sizeof buf, "  %-20s %10.0f control steps/s   reset %.1f us\n", toString(integrator),
                     median(steps_per_s), median(reset_us));
       out << buf;
     }

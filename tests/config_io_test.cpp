@@ -43,7 +43,7 @@ TEST(ConfigIo, OutOfRangeNamesKeyAndValue) {
 
 TEST(ConfigIo, BadChoiceListsTheChoices) {
   const std::string e = errorOf("[env]\nintegrator = \"euler\"\n");
-  EXPECT_NE(e.find("env.integrator must be one of \"rk-merson\", \"semi-explicit-euler\", got \"euler\""),
+  EXPECT_NE(e.find("env.integrator must be one of semi-explicit-euler, rk-merson, rk3, cpodes, got \"euler\""),
             std::string::npos)
       << e;
 }
@@ -104,7 +104,7 @@ TEST(ConfigIo, OverrideSetsDottedKeysWithTomlValues) {
   readConfig(t, c);
   EXPECT_EQ(c.env.mass, 2.5);
   EXPECT_EQ(c.episodes, 9);
-  EXPECT_EQ(c.env.integrator, "semi-explicit-euler");
+  EXPECT_EQ(c.env.integrator, skillspace::dynamics::Integrator::kSemiExplicitEuler);
   EXPECT_EQ(c.seeds, (std::vector<int>{1, 2}));
 }
 

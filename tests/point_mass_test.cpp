@@ -69,6 +69,21 @@ TEST(PointMass, ProductionIntegratorStaysWithinItsDocumentedBound) {
   EXPECT_LE(maxErrorAgainstClosedForm(c, 100), 1e-5);
 }
 
+// Every integrator env.integrator names (dynamics/simbody_environment.h) follows the closed form: the
+// error-controlled ones at accuracy 1e-8, semi-explicit Euler (first order) with 1 ms steps.
+TEST(PointMass, EveryIntegratorFollowsTheClosedForm) {
+  using skillspace::dynamics::Integrator;
+  for (const auto& [integrator, bound] : {std::pair{Integrator::kRkMerson, 1e-6}, std::pair{Integrator::kRk3, 1e-6},
+                                          std::pair{Integrator::kCpodes, 1e-5},
+                                          std::pair{Integrator::kSemiExplicitEuler, 5e-3}}) {
+    PointMassConfig c = freeConfig();
+    c.integrator = integrator;
+    c.accuracy = 1e-8;
+    c.physics_step = integrator == Integrator::kSemiExplicitEuler ? 1e-3 : 0.01;
+    EXPECT_LE(maxErrorAgainstClosedForm(c, 100), bound) << skillspace::toString(integrator);
+  }
+}
+
 TEST(PointMass, MatchesSundialsCvodeOnTheSameOde) {
   // CVODE runs in its own process (tests/tools/cvode_point_mass.cpp says why).
   PointMassConfig c = freeConfig();
@@ -216,7 +231,7 @@ TEST(PointMass, ArenaWallPushesBack) {
 // failed episode stays truncated without integrating the state again, and the next reset clears it.
 TEST(PointMass, NonFiniteStateTruncatesTheEpisodeAndFailsItUntilTheNextReset) {
   PointMassConfig c;
-  c.integrator = "semi-explicit-euler", c.wall_stiffness = 1e9, c.horizon = 1000;
+  c.integrator = skillspace::dynamics::Integrator::kSemiExplicitEuler, c.wall_stiffness = 1e9, c.horizon = 1000;
   PointMass env(c);
   env.resetTo(0, {c.arena_half_width + 0.5, 0}, {0, 0});  // 0.5 m into the wall
   StepResult r;

@@ -59,7 +59,7 @@ TEST(SceneEnergy, LosslessVariantConservesEnergy) {
   SceneConfig c;
   c.task_set = "push-to-goal";
   c.lossless = true;
-  c.integrator = "rk-merson";
+  c.integrator = skillspace::dynamics::Integrator::kRkMerson;
   c.accuracy = 1e-9;
   c.physics_step = 0.01;
   c.control_period = 0.1;
@@ -83,7 +83,7 @@ TEST(SceneEnergy, LosslessVariantConservesEnergy) {
 TEST(SceneEnergy, DissipationIsAccountedFor) {
   SceneConfig c;
   c.task_set = "push-to-goal";
-  c.integrator = "rk-merson";
+  c.integrator = skillspace::dynamics::Integrator::kRkMerson;
   c.accuracy = 1e-6;
   c.physics_step = 0.005;
   c.track_energy = true;
@@ -108,7 +108,7 @@ TEST(SceneSpring, ObeysHookesLaw) {
   SceneConfig c;
   c.task_set = "spring-to-goal";
   c.lossless = true;
-  c.integrator = "rk-merson";
+  c.integrator = skillspace::dynamics::Integrator::kRkMerson;
   c.accuracy = 1e-8;
   ManipulationScene env(c);
   const SimTK::Vec3 anchor = env.getTask(0).anchor;
@@ -127,7 +127,7 @@ TEST(SceneString, PullsOnlyBeyondItsLengthAndNeverPushes) {
   SceneConfig c;
   c.task_set = "spring-wall";
   c.lossless = true;
-  c.integrator = "rk-merson";
+  c.integrator = skillspace::dynamics::Integrator::kRkMerson;
   c.accuracy = 1e-8;
   ManipulationScene env(c);
   const SimTK::Vec3 anchor = env.getTask(0).anchor;

@@ -52,7 +52,7 @@ class Slider final : public SimbodyEnvironment {
 
     explicit Sim(Slider& o) : owner(o) {
       system.realizeTopology();
-      integ = makeIntegrator(system, "semi-explicit-euler", 0, 0.01);
+      integ = makeIntegrator(system, skillspace::dynamics::Integrator::kSemiExplicitEuler, 0, 0.01);
       stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     }
     SimTK::Integrator& updIntegrator() override { return *integ; }
@@ -135,10 +135,22 @@ TEST(SimbodyEnvironment, ClipsAndCountsActionsAndTruncatesAtTheHorizon) {
   EXPECT_THROW(env.reset(1, rng), std::invalid_argument);
 }
 
-TEST(SimbodyEnvironment, MakeIntegratorRefusesAnUnknownName) {
+TEST(SimbodyEnvironment, MakeIntegratorBuildsTheIntegratorOfEachName) {
   SimTK::MultibodySystem system;
   SimTK::SimbodyMatterSubsystem matter(system);
   system.realizeTopology();
-  EXPECT_THROW(makeIntegrator(system, "euler", 1e-3, 0.01), std::invalid_argument);
-  EXPECT_EQ(makeIntegrator(system, "rk-merson", 1e-3, 0.01)->getMethodName(), std::string("RungeKuttaMerson"));
+  using skillspace::dynamics::Integrator;
+  const std::pair<Integrator, const char*> expected[] = {{Integrator::kSemiExplicitEuler, "SemiExplicitEuler"},
+                                                         {Integrator::kRkMerson, "RungeKuttaMerson"},
+                                                         {Integrator::kRk3, "RungeKutta3"},
+                                                         {Integrator::kCpodes, "CPodesBDF"}};
+  for (const auto& [integrator, method] : expected) {
+    EXPECT_EQ(makeIntegrator(system, integrator, 1e-3, 0.01)->getMethodName(), std::string(method))
+        << skillspace::toString(integrator);
+    Integrator parsed{};
+    EXPECT_TRUE(skillspace::fromString(skillspace::toString(integrator), parsed));
+    EXPECT_EQ(parsed, integrator);
+  }
+  Integrator unknown{};
+  EXPECT_FALSE(skillspace::fromString("euler", unknown));
 }
