@@ -316,51 +316,125 @@ double TransferRun::evaluate(Rng& rng) {
   return sum / E;
 }
 
-TransferResult TransferRun::run(const TransferCurveCallback& on_point, const ProgressCallback& on_progress) {
-  TransferResult res;
-  auto emit = [&](std::int64_t steps, double ret) {
-    res.curve.push_back({steps, ret});
-    if (on_point) on_point(res.curve.back());
+void TransferRun::emit(std::int64_t steps, double ret, const TransferCurveCallback& on_point) {
+  result_.curve.push_back({steps, ret});
+  if (on_point) on_point(result_.curve.back());
+}
+
+void TransferRun::runSearch(const TransferCurveCallback& on_point, const ProgressCallback& on_progress) {
+  FrozenSkill skill(*pretrained_);
+  std::int64_t steps = 0;
+  double best = -std::numeric_limits<double>::infinity();
+  EpisodeSeeds search_seeds;
+  const int hold = config_.nlopt_search.hold_steps;
+  auto evaluate = [&](const Eigen::VectorXd& x, const EpisodeSeeds& seeds) {
+    if (search_seeds.empty()) search_seeds = seeds;
+    const bool searching = seeds == search_seeds;
+    const double r = frozenReturn(*new_task_, skill, map_, x, hold, seeds, false, 0, searching ? &steps : nullptr);
+    if (searching) {
+      if (std::isfinite(r)) best = std::max(best, r);
+      emit(steps, best, on_point);
+      if (on_progress) on_progress(steps, 0);
+    }
+    return r;
   };
+  search_ = searchEmbedding(config_.nlopt_search, box_, evaluate, rng_);
+  result_.search = search_;
+  result_.final_return = search_->fresh_return;
+}
+
+TransferResult TransferRun::run(const TransferCurveCallback& on_point, const ProgressCallback& on_progress) {
+  runUntil(std::numeric_limits<std::int64_t>::max(), on_point, on_progress);
+  return result_;
+}
+
+bool TransferRun::runUntil(std::int64_t until, const TransferCurveCallback& on_point,
+                           const ProgressCallback& on_progress) {
+  if (finished_) return true;
   if (config_.method == TransferMethod::kNloptSearch) {
-    FrozenSkill skill(*pretrained_);
-    std::int64_t steps = 0;
-    double best = -std::numeric_limits<double>::infinity();
-    EpisodeSeeds search_seeds;
-    const int hold = config_.nlopt_search.hold_steps;
-    auto evaluate = [&](const Eigen::VectorXd& x, const EpisodeSeeds& seeds) {
-      if (search_seeds.empty()) search_seeds = seeds;
-      const bool searching = seeds == search_seeds;
-      const double r = frozenReturn(*new_task_, skill, map_, x, hold, seeds, false, 0, searching ? &steps : nullptr);
-      if (searching) {
-        if (std::isfinite(r)) best = std::max(best, r);
-        emit(steps, best);
-        if (on_progress) on_progress(steps, 0);
-      }
-      return r;
-    };
-    search_ = searchEmbedding(config_.nlopt_search, box_, evaluate, rng_);
-    res.search = search_;
-    res.final_return = search_->fresh_return;
-    return res;
+    runSearch(on_point, on_progress);
+    return finished_ = true;
   }
-  Rng eval_rng(rng_());
-  emit(0, evaluate(eval_rng));
+  if (!started_) {
+    eval_rng_.seed(rng_());
+    emit(0, evaluate(eval_rng_), on_point);
+    next_eval_ = config_.eval_period;
+    started_ = true;
+  }
   const std::int64_t budget = config_.env_steps;
   const int hold = train_env_ ? config_.hold_steps : 1;
-  for (std::int64_t next = config_.eval_period;; next += config_.eval_period) {
-    const std::int64_t target = std::min<std::int64_t>(next, budget);
-    while (lowSteps() < target) {
-      const std::int64_t more = (target - lowSteps() + hold - 1) / hold;
+  // Training to x stops at the first episode end with lowSteps() ≥ x (the Trainer stops at episode ends,
+  // and its budget of ceil((x − low)/K_h) decisions cannot reach x earlier), so stopping at `until` on the
+  // way to an evaluation boundary takes the same episodes as going there at once.
+  auto trainTo = [&](std::int64_t x) {
+    while (lowSteps() < x) {
+      const std::int64_t more = (x - lowSteps() + hold - 1) / hold;
       trainer_->train(train_env_ ? static_cast<const dynamics::Environment&>(*train_env_) : *new_task_,
                       trainer_->envSteps() + std::max<std::int64_t>(1, more));
     }
-    res.final_return = evaluate(eval_rng);
-    emit(lowSteps(), res.final_return);
+  };
+  while (!finished_) {
+    const std::int64_t target = std::min<std::int64_t>(next_eval_, budget);
+    if (lowSteps() >= until && lowSteps() < target) break;  // the chunk ends between two evaluations
+    trainTo(std::min(target, until));
+    if (lowSteps() < target) continue;  // reached `until` first: the check above ends the chunk
+    result_.final_return = evaluate(eval_rng_);
+    emit(lowSteps(), result_.final_return, on_point);
     if (on_progress) on_progress(lowSteps(), budget);
-    if (target >= budget) break;
+    next_eval_ += config_.eval_period;
+    if (target >= budget) finished_ = true;
   }
-  return res;
+  return finished_;
+}
+
+Checkpoint TransferRun::checkpoint() {
+  if (!checkpointable())
+    throw std::logic_error("TransferRun::checkpoint: an nlopt-search run has no checkpoint (NLopt's state is internal)");
+  Checkpoint ck = makeTrainerCheckpoint(*trainer_, /*with_replay=*/true);
+  ck.putString("transfer/method", toString(config_.method));
+  ck.putInt("transfer/low_steps", lowSteps());
+  ck.putInt("transfer/next_eval", next_eval_);
+  ck.putInt("transfer/started", started_ ? 1 : 0);
+  ck.putInt("transfer/finished", finished_ ? 1 : 0);
+  ck.putRng("transfer/rng", rng_);
+  ck.putRng("transfer/eval_rng", eval_rng_);
+  Eigen::MatrixXd curve(2, static_cast<Eigen::Index>(result_.curve.size()));
+  for (std::size_t i = 0; i < result_.curve.size(); ++i) {
+    curve(0, static_cast<Eigen::Index>(i)) = static_cast<double>(result_.curve[i].env_steps);
+    curve(1, static_cast<Eigen::Index>(i)) = result_.curve[i].return_mean;
+  }
+  ck.putMatrix("transfer/curve", curve);
+  ck.putMatrix("transfer/final_return", Eigen::MatrixXd::Constant(1, 1, result_.final_return));
+  return ck;
+}
+
+void TransferRun::restore(const Checkpoint& ck) {
+  if (!checkpointable())
+    throw std::logic_error("TransferRun::restore: an nlopt-search run has no checkpoint (NLopt's state is internal)");
+  const std::string method = ck.getString("transfer/method");
+  if (method != toString(config_.method))
+    throw CheckpointError("checkpoint '" + ck.source() + "': a transfer run of method " + method +
+                          ", expected " + toString(config_.method));
+  const Eigen::MatrixXd curve = ck.getMatrix<double>("transfer/curve");
+  const Eigen::MatrixXd final_return = ck.getMatrix<double>("transfer/final_return");
+  if (curve.rows() != 2 || final_return.size() != 1)
+    throw CheckpointError("checkpoint '" + ck.source() + "': malformed transfer/curve or transfer/final_return");
+  const std::int64_t low = ck.getInt("transfer/low_steps"), next = ck.getInt("transfer/next_eval");
+  const bool started = ck.getInt("transfer/started") == 1, finished = ck.getInt("transfer/finished") == 1;
+  Rng rng, eval_rng;
+  ck.getRng("transfer/rng", rng);
+  ck.getRng("transfer/eval_rng", eval_rng);
+  restoreTrainer(*trainer_, ck);  // checks the shapes; the last step that can refuse
+  if (train_env_) train_env_->setLowLevelSteps(low);
+  next_eval_ = next;
+  started_ = started;
+  finished_ = finished;
+  rng_ = rng;
+  eval_rng_ = eval_rng;
+  result_ = TransferResult{};
+  for (Eigen::Index i = 0; i < curve.cols(); ++i)
+    result_.curve.push_back({static_cast<std::int64_t>(curve(0, i)), curve(1, i)});
+  result_.final_return = final_return(0, 0);
 }
 
 TransferTrace TransferRun::traceEpisode(Rng& rng) {

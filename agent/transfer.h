@@ -27,6 +27,10 @@
 //   TransferConfig tc;  tc.method = TransferMethod::kEmbedding;  tc.checkpoint = "pre/checkpoint.bin";
 //   TransferRun run(tc, new_task_env, seed);           // refuses a checkpoint that does not fit the task
 //   TransferResult res = run.run([](const TransferCurvePoint& p) { ... });
+//   // or in chunks, checkpointed between them (a killed run loses at most one chunk):
+//   if (saved) run.restore(*saved);
+//   while (!run.runUntil(run.lowLevelSteps() + period, on_point)) save(run.checkpoint());
+//   TransferResult res = run.result();
 //   TransferTrace tr = run.traceEpisode(rng);          // z per low-level step, observations, rewards
 #pragma once
 
@@ -40,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "agent/checkpoint.h"
 #include "agent/embedding_search.h"
 #include "agent/learner_config.h"
 #include "agent/mlp.h"
@@ -186,8 +191,10 @@ class TransferEnvironment final : public dynamics::Environment {
   const dynamics::EnvCounters& counters() const override { return counters_; }
   int task() const override { return base_->task(); }
 
-  // Low-level steps taken by this environment and its clones (the learning curve's x axis).
+  // Low-level steps taken by this environment and its clones (the learning curve's x axis); set when a
+  // transfer run is restored from a checkpoint (the clones share the counter).
   std::int64_t lowLevelSteps() const { return low_steps_->load(); }
+  void setLowLevelSteps(std::int64_t steps) { low_steps_->store(steps); }
   const FrozenSkill& skill() const { return skill_; }
   // Record every low-level step of the episodes from now on (cleared at reset).
   void setRecording(bool on) { recording_ = on; }
@@ -241,8 +248,41 @@ class TransferRun {
               std::uint64_t seed);
   ~TransferRun();
 
-  // Trains (or searches) for config.env_steps low-level steps, evaluating every eval_period.
+  // Trains (or searches) for config.env_steps low-level steps, evaluating every eval_period (and at 0):
+  // runUntil(the budget), then result(). After restore() it continues from the restored state; once
+  // finished it returns the result again.
   TransferResult run(const TransferCurveCallback& on_point = {}, const ProgressCallback& on_progress = {});
+
+  // The run in chunks (a study checkpoints between them). Trains on to the end of the first episode at
+  // which lowLevelSteps() reaches `until` (at most to the budget), evaluating at each eval_period boundary
+  // on the way (the first call evaluates at 0 first); on_point sees the new curve points only. Returns
+  // finished(). Chunks change nothing: the boundaries fall at episode ends, as the evaluations do, so the
+  // episodes, updates and evaluations are those of one run() (tests/transfer_test.cpp). nlopt-search: the
+  // whole search in the first call (its state is inside NLopt).
+  bool runUntil(std::int64_t until, const TransferCurveCallback& on_point = {},
+                const ProgressCallback& on_progress = {});
+  bool finished() const { return finished_; }
+  // Low-level training steps so far (nlopt-search: 0).
+  std::int64_t lowLevelSteps() const { return lowSteps(); }
+  // The curve so far, the search (nlopt-search, once finished) and the last evaluation.
+  const TransferResult& result() const { return result_; }
+
+  // The run's whole state between two runUntil calls, for a mid-run checkpoint: the high-level (or flat)
+  // Trainer with its replay (agent/learner_checkpoint.h; in deterministic mode the restored run continues
+  // bit for bit) and the sections
+  //   transfer/method        the method (restore refuses another)
+  //   transfer/low_steps     low-level training steps        transfer/next_eval  the next evaluation boundary
+  //   transfer/started       1 once the evaluation at 0 ran  transfer/finished   1 after the last evaluation
+  //   transfer/rng           the run's RNG                   transfer/eval_rng   the evaluation RNG
+  //   transfer/curve         the curve so far, 2 × points (low-level steps, mean return; doubles, exact)
+  //   transfer/final_return  the last evaluation (1 × 1)
+  // Not for nlopt-search (checkpointable() false: NLopt keeps its optimizer state internally, so such a
+  // run restarts from its start). checkpoint() throws std::logic_error for it.
+  bool checkpointable() const { return config_.method != TransferMethod::kNloptSearch; }
+  Checkpoint checkpoint();
+  // Restores a checkpoint() into a run built with the same config, new task, pre-trained learner and seed
+  // (CheckpointError for a checkpoint of another method or shape; std::logic_error for nlopt-search).
+  void restore(const Checkpoint& checkpoint);
   // One evaluation episode of the high-level policy (mean z if config.eval_mean_action) on the new task,
   // recorded per low-level step. nlopt-search: the best z found (after run()). flat: z is empty.
   TransferTrace traceEpisode(Rng& rng);
@@ -259,6 +299,8 @@ class TransferRun {
  private:
   void setUp(const dynamics::Environment& new_task, std::uint64_t seed);
   std::int64_t lowSteps() const;
+  void emit(std::int64_t steps, double ret, const TransferCurveCallback& on_point);
+  void runSearch(const TransferCurveCallback& on_point, const ProgressCallback& on_progress);
 
   TransferConfig config_;
   std::unique_ptr<SkillLearner> pretrained_;
@@ -269,6 +311,11 @@ class TransferRun {
   EmbeddingBox box_;
   Rng rng_;
   std::optional<EmbeddingSearchResult> search_;
+  // the chunked run's state (checkpoint / restore)
+  Rng eval_rng_;
+  TransferResult result_;
+  std::int64_t next_eval_ = 0;
+  bool started_ = false, finished_ = false;
 };
 
 }  // namespace skillspace::agent

@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
+#include <vector>
 
 #include "agent/checkpoint.h"
 #include "agent/learner_checkpoint.h"
@@ -192,6 +194,79 @@ TEST(Transfer, TheHighLevelActionIsTheBoxNormalizedToPlusMinusOne) {
   EXPECT_TRUE(env.trace().z.col(0).isApprox(env.latentFromAction(Eigen::VectorXd::Constant(d, 0.5))));
   EXPECT_TRUE(env.trace().z.col(1).isApprox(box.upper));
   EXPECT_EQ(env.counters().clipped_steps, 1);
+}
+
+// A TransferRun run in chunks, checkpointed (through the file image) and restored into a new run between
+// them, learns exactly as one straight run: the same curve bit for bit, the same high-level weights, the
+// same trace. The chunk ends fall between evaluations (and, with z held 3 steps, need the low-level step
+// counter restored); an embedding transfer and a flat one (whose steps are the Trainer's own).
+TEST(Transfer, ARunInChunksSavedAndRestoredBetweenThemGivesTheStraightRunsCurveBitForBit) {
+  const Pretrained& p = pretrained(kPretrainSteps);
+  dynamics::PointMass diag(pointMass("diagonal"));
+  for (const char* method : {"embedding", "flat"}) {
+    SCOPED_TRACE(method);
+    TransferConfig tc = smallTransfer(method, std::string(method) == "flat" ? "" : p.embedding.string());
+    tc.hold_steps = std::string(method) == "flat" ? 1 : 3;
+    tc.eval_period = 300;  // evaluations at 0, 300, 600, 900, 1000
+    TransferRun straight(tc, diag, 7);
+    std::vector<TransferCurvePoint> straight_points;
+    const TransferResult want = straight.run([&](const TransferCurvePoint& q) { straight_points.push_back(q); });
+    ASSERT_EQ(want.curve.size(), 5u);
+    EXPECT_EQ(straight_points.size(), want.curve.size());
+
+    std::vector<TransferCurvePoint> seen;  // every chunk's new points, restored ones not repeated
+    auto record = [&](const TransferCurvePoint& q) { seen.push_back(q); };
+    std::unique_ptr<TransferRun> run = std::make_unique<TransferRun>(tc, diag, 7);
+    std::int64_t restored_steps = -1;
+    for (std::int64_t until = 450;; until += 250) {  // chunks end at 450, 700, 950 (mid-interval)
+      if (run->runUntil(until, record)) break;
+      EXPECT_GE(run->lowLevelSteps(), until);
+      EXPECT_FALSE(run->finished());
+      const Checkpoint ck = Checkpoint::parse(run->checkpoint().serialize());
+      const auto points = run->result().curve.size();
+      run = std::make_unique<TransferRun>(tc, diag, 7);  // a new process: built from the config and seed
+      run->restore(ck);
+      EXPECT_EQ(run->result().curve.size(), points);
+      restored_steps = run->lowLevelSteps();
+      EXPECT_GE(restored_steps, until);
+    }
+    EXPECT_GE(restored_steps, 950);
+    EXPECT_TRUE(run->finished());
+    const TransferResult& got = run->result();
+    ASSERT_EQ(got.curve.size(), want.curve.size());
+    ASSERT_EQ(seen.size(), want.curve.size());
+    for (std::size_t i = 0; i < want.curve.size(); ++i) {
+      EXPECT_EQ(got.curve[i].env_steps, want.curve[i].env_steps) << i;
+      EXPECT_EQ(got.curve[i].return_mean, want.curve[i].return_mean) << i;  // bit for bit
+      EXPECT_EQ(seen[i].env_steps, want.curve[i].env_steps) << i;
+      EXPECT_EQ(seen[i].return_mean, want.curve[i].return_mean) << i;
+    }
+    EXPECT_EQ(got.final_return, want.final_return);
+    EXPECT_EQ(run->lowLevelSteps(), straight.lowLevelSteps());
+    EXPECT_EQ(run->trainer()->envSteps(), straight.trainer()->envSteps());
+    EXPECT_TRUE((run->trainer()->learner().policyNet().params().array() ==
+                 straight.trainer()->learner().policyNet().params().array()).all());
+    Rng a(11), b(11);
+    const TransferTrace ta = straight.traceEpisode(a), tb = run->traceEpisode(b);
+    auto same = [](const Eigen::MatrixXd& x, const Eigen::MatrixXd& y) {
+      return x.rows() == y.rows() && x.cols() == y.cols() && (x.array() == y.array()).all();
+    };
+    EXPECT_TRUE(same(ta.rewards, tb.rewards));
+    EXPECT_TRUE(same(ta.z, tb.z));
+    // a checkpoint of another method is refused
+    if (std::string(method) == "embedding") {
+      TransferRun fresh(tc, diag, 7);
+      fresh.runUntil(100);
+      Checkpoint ck = fresh.checkpoint();
+      ck.putString("transfer/method", "no-kl");
+      TransferRun other(tc, diag, 7);
+      EXPECT_THROW(other.restore(ck), CheckpointError);
+    }
+  }
+  // nlopt-search has no checkpoint of its own
+  TransferRun search(smallTransfer("nlopt-search", p.embedding), diag, 7);
+  EXPECT_FALSE(search.checkpointable());
+  EXPECT_THROW(search.checkpoint(), std::logic_error);
 }
 
 // A Bernoulli embedding transfers the same way: the box is [0, 1]^d and the frozen policy stays frozen.
