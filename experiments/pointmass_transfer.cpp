@@ -35,9 +35,10 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
   }
 
   // Units (experiments/unit_runner.h), per seed: "pretrain-<variant>-seed<s>" for each pre-training variant,
-  // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>", whose
-  // state is only its rows once finished (an unfinished transfer is rerun from its start). Up to ctx.jobs
-  // units at once: every pre-training, then every transfer.
+  // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>",
+  // checkpointed every checkpoint_period low-level steps (agent::TransferRun::checkpoint, with
+  // study/env_steps = its low-level steps) but nlopt-search, which is rerun from its start if unfinished.
+  // Up to ctx.jobs units at once: every pre-training, then every transfer.
   void run(RunContext& ctx) override {
     const auto& c = config_;
     std::set<agent::Variant> variants;  // the pre-trainings the methods need, in the enum's order
@@ -225,7 +226,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
   }
 
  private:
-  // One transfer run from its start: its learning curve, search result and trace into `out`.
+  // One transfer run, from its start or from the unit's checkpoint: its learning curve, search result and
+  // trace into the unit's rows.
   // `pretrained`: the learner of the method's pre-training variant (nullptr for flat).
   void transferUnit(const std::string& task, agent::TransferMethod m, const dynamics::PointMass& new_task,
                     const agent::SkillLearner* pretrained, Unit& unit) const {
@@ -238,11 +240,27 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     std::unique_ptr<agent::TransferRun> run;
     if (!pretrained) run = std::make_unique<agent::TransferRun>(tc, new_task, static_cast<std::uint64_t>(seed));
     else run = std::make_unique<agent::TransferRun>(tc, new_task, *pretrained, static_cast<std::uint64_t>(seed));
-    const auto result = run->run(
-        [&](const agent::TransferCurvePoint& p) {
-          out.row("transfer.csv", {name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
-        },
-        [&](std::int64_t s, std::int64_t) { unit.progress(std::min<std::int64_t>(s, tc.env_steps)); });
+    const auto on_point = [&](const agent::TransferCurvePoint& p) {
+      out.row("transfer.csv", {name(), task, method, (long long)seed, (long long)p.env_steps, p.return_mean});
+    };
+    const auto on_progress = [&](std::int64_t s, std::int64_t) { unit.progress(std::min<std::int64_t>(s, tc.env_steps)); };
+    if (!run->checkpointable()) {
+      run->run(on_point, on_progress);  // nlopt-search: from its start (NLopt's state is internal)
+    } else {
+      // Checkpointed at the first episode end after every checkpoint_period low-level steps; a saved unit
+      // continues from its checkpoint, whose curve points are already among the unit's rows.
+      if (const agent::Checkpoint* saved = unit.saved()) {
+        run->restore(*saved);
+        on_progress(run->lowLevelSteps(), tc.env_steps);
+      }
+      const std::int64_t period = c.checkpoint_period;
+      while (!run->runUntil((run->lowLevelSteps() / period + 1) * period, on_point, on_progress)) {
+        agent::Checkpoint ck = run->checkpoint();
+        ck.putInt("study/env_steps", run->lowLevelSteps());
+        unit.checkpoint(std::move(ck));
+      }
+    }
+    const agent::TransferResult& result = run->result();
     if (result.search) {
       std::vector<reports::CsvValue> row = {name(), task, (long long)seed, (long long)result.search->evaluations,
                                             (long long)result.search->episodes, result.search->search_return,

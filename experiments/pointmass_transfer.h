@@ -21,7 +21,8 @@ struct PointMassTransferConfig {
   std::string study = "pointmass-transfer";
   std::vector<int> seeds = {0, 1, 2};
   int pretrain_steps = 20000;  // environment steps of each pre-training run (four-directions)
-  int checkpoint_period = 5000;  // environment steps of pre-training between checkpoints (--resume)
+  int checkpoint_period = 5000;  // environment steps between unit checkpoints (--resume): of pre-training, and
+                                 // low-level steps of a transfer (not nlopt-search)
   std::vector<std::string> tasks = {"diagonal", "sequence"};
   std::vector<agent::TransferMethod> methods = {agent::TransferMethod::kEmbedding, agent::TransferMethod::kNoKl,
                                                 agent::TransferMethod::kTaskId, agent::TransferMethod::kFlat,

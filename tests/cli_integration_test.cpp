@@ -87,7 +87,8 @@ fs::path firstUnitCheckpoint(const fs::path& dir) {
   return first;
 }
 
-// Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers.
+// Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers
+// (embedding, task-id: a checkpoint at 100 low-level steps and done; nlopt-search: done).
 const std::string kTransferTiny =
     "pointmass-transfer --seeds 0 --quiet --set pretrain_steps=300 --set checkpoint_period=100"
     " --set pretrain.trainer.warmup_steps=100 --set transfer.env_steps=200 --set transfer.eval_period=100"
@@ -320,8 +321,9 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
   const std::string tiny = kTransferTiny;
   const fs::path straight = tempDir("pt_straight"), resumed = tempDir("pt_resumed");
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + straight.string()).code, 0);
-  // Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers.
-  // Stop in the second pre-training; then after the last transfer, before the CSVs; then finish.
+  // Two pre-trainings (embedding, task-id) x (checkpoints at 100, 200 and done), then 2 tasks x 3 transfers
+  // (2 + 2 + 1 checkpoints per task). Stop in the second pre-training; then after the last transfer, before
+  // the CSVs (its done mark, then 10 of the transfers); then finish.
   ASSERT_EQ(runSkillspace("run " + tiny + " --out " + resumed.string(), stopAfter(5)).code, 3);
   // A corrupt pre-trained learner (checkpoints/) is refused before anything is written.
   const fs::path learner = resumed / "checkpoints" / "embedding-seed0.ckpt";
@@ -334,7 +336,7 @@ TEST(Resume, AStoppedAndResumedPointMassTransferRunWritesTheSameCsvBytes) {
   EXPECT_NE(refused.output.find(learner.string()), std::string::npos) << refused.output;
   EXPECT_EQ(readFile(resumed / "manifest.json"), manifest);
   skillspace::reports::writeFileAtomic(learner, good);
-  ASSERT_EQ(runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(7)).code, 3);
+  ASSERT_EQ(runSkillspace("run --resume " + resumed.string() + " --quiet", stopAfter(11)).code, 3);
   EXPECT_FALSE(fs::exists(resumed / "transfer.csv"));
   const Result r = runSkillspace("run --resume " + resumed.string() + " --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
