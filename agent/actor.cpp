@@ -1,4 +1,4 @@
-// Acting with a held z (paper section 4, A.2; DESIGN.md "z schedule").
+// Acting with a held z (paper section 4, A.2; docs/DESIGN.md "z schedule").
 #include "agent/actor.h"
 
 #include <cmath>

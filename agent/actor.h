@@ -1,4 +1,4 @@
-// Acting (paper section 4 and A.2; DESIGN.md "z schedule", "Acting and learning"): an actor holds a snapshot of
+// Acting (paper section 4 and A.2; docs/DESIGN.md "z schedule", "Acting and learning"): an actor holds a snapshot of
 // the policy π_θ(a|s,z) and the embedding p_φ(z|t), draws z ~ p(z|t) at episode start and holds it for the
 // episode, samples the unclipped Gaussian action u ~ π(·|s,z), lets the environment clip it, and records the
 // episode for the replay with log b(u|z,s,t) and log b(z|t).

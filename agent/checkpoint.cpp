@@ -1,4 +1,4 @@
-// Binary checkpoints (issue 4): sections, CRC-32, atomic write, refusal of truncated or corrupt files.
+// Binary checkpoints: sections, CRC-32, atomic write, refusal of truncated or corrupt files.
 #include "agent/checkpoint.h"
 
 #include <fcntl.h>

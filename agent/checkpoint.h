@@ -1,4 +1,4 @@
-// Binary checkpoints (issue 4, "Checkpoints"; DESIGN.md "Transfer": the pre-trained checkpoint a transfer
+// Binary checkpoints (docs/DESIGN.md "Transfer": the pre-trained checkpoint a transfer
 // run loads). A checkpoint is a set of named sections, each a typed byte blob; the learner decides what goes
 // in (weights, target network, Adam state, RNG states, counters, optionally the replay via
 // ReplayBuffer::save). This file only knows how to store, check and refuse.

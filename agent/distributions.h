@@ -35,8 +35,8 @@ struct DistributionTypes {
   using RowOut = Eigen::Ref<RowVector, 0, Eigen::InnerStride<>>;
 };
 
-// Element-wise clamp to [lo, hi]. Used for the Gaussian log-std (DESIGN.md: [−5, 2] for embedding and inference,
-// the policy's upper bound is log(action bound)) and the Bernoulli logits (saturation, DESIGN.md pitfalls).
+// Element-wise clamp to [lo, hi]. Used for the Gaussian log-std (docs/DESIGN.md: [−5, 2] for embedding and inference,
+// the policy's upper bound is log(action bound)) and the Bernoulli logits (saturation, docs/DESIGN.md pitfalls).
 // Its backward pass comes in two forms (LearnerConfig::bound_gradient):
 //   - kZero, the clamp's own derivative: 1 strictly inside, 0 outside (and on the boundary). A parameter that
 //     crosses a bound is then trapped: every term, the entropy that would pull it back included, has zero

@@ -1,4 +1,4 @@
-// Derivative-free embedding search with NLopt (beyond the paper; DESIGN.md "Beyond the paper").
+// Derivative-free embedding search with NLopt (beyond the paper; docs/DESIGN.md "Beyond the paper").
 #include "agent/embedding_search.h"
 #include "agent/config_check.h"
 

@@ -1,4 +1,4 @@
-// Derivative-free embedding search (beyond the paper; DESIGN.md "Beyond the paper", issue 4 `nlopt-search`).
+// Derivative-free embedding search (beyond the paper; docs/DESIGN.md "Beyond the paper").
 // Transfer without learning: with the skill policy π_θ(a|s,z) frozen, find the constant z — or a sequence
 // z_1..z_S, each held K steps — that maximizes the mean episode return on the new task:
 //   z* = argmax_{z ∈ box} (1/E) Σ_e R(z, seed_e),   box = μ ± 3σ of the pre-training marginal p(z)

@@ -1,4 +1,4 @@
-// Learner checkpoints: a Trainer's full state in the container of agent/checkpoint.h (issue 4).
+// Learner checkpoints: a Trainer's full state in the container of agent/checkpoint.h.
 #include "agent/learner_checkpoint.h"
 
 #include <initializer_list>

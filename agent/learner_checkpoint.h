@@ -1,4 +1,4 @@
-// Learner checkpoints (issue 4, "Checkpoints"; DESIGN.md "Transfer": the pre-trained checkpoint a transfer
+// Learner checkpoints (docs/DESIGN.md "Transfer": the pre-trained checkpoint a transfer
 // run loads). What a Trainer needs to continue exactly where it stopped, in the container of
 // agent/checkpoint.h (magic, version, CRC-32, atomic write):
 //   meta/*       the environment spec (observation/action size, task count, bounds, horizon) and the

@@ -1,4 +1,4 @@
-// Configuration of the skill-embedding learner (paper sections 3-4, appendix A.2-A.5, Table 1; DESIGN.md
+// Configuration of the skill-embedding learner (paper sections 3-4, appendix A.2-A.5, Table 1; docs/DESIGN.md
 // "The algorithm"). Plain structs with the defaults at the declaration; `visit` lists every key (see
 // experiments/config_io.h), `validate()` throws std::invalid_argument naming the key.
 // Keys, relative to the section the study puts LearnerConfig under (usually `learner`):
@@ -49,15 +49,15 @@ inline void requireHidden(const std::vector<int>& h, const char* key) {
 // embedding.*: p_φ(z|t), a linear map from one-hot(t) to the distribution parameters.
 struct EmbeddingConfig {
   Family family = Family::kGaussian;  // gaussian (mean, log-std) | bernoulli (d_z logits, binary Concrete)
-  int z_size = 3;                   // d_z (DESIGN.md: 3 for both families)
+  int z_size = 3;                   // d_z (docs/DESIGN.md: 3 for both families)
   double learning_rate = 1e-4;      // Table 1
-  double log_std_min = -5.0;        // DESIGN.md: Gaussian log-std clamped to [-5, 2]
+  double log_std_min = -5.0;        // docs/DESIGN.md: Gaussian log-std clamped to [-5, 2]
   double log_std_max = 2.0;
   double init_log_std = 0.0;        // Gaussian: log σ of every task at initialization (0: σ = 1, the prior's)
   double init_mean_scale = 1.0;     // Gaussian: the initial means are this times a Glorot-random map of one-hot(t)
                                     // (1: the old init; 0: every task starts at the prior's mean 0)
   double temperature = 0.5;         // τ of the binary Concrete relaxation
-  double logit_bound = 10.0;        // Bernoulli logits clamped to ±bound (saturation, DESIGN.md pitfalls)
+  double logit_bound = 10.0;        // Bernoulli logits clamped to ±bound (saturation, docs/DESIGN.md pitfalls)
   bool straight_through = true;     // networks see hard z (true) or the relaxed z̃ (false: a smooth
                                     // surrogate, used by the gradient check of the Concrete path)
   template <class V>
@@ -86,7 +86,7 @@ struct EmbeddingConfig {
 struct PolicyConfig {
   std::vector<int> hidden = {100, 100};  // Table 1
   double learning_rate = 1e-4;
-  double log_std_min = -5.0;  // the upper clamp is log(half the action range) (DESIGN.md)
+  double log_std_min = -5.0;  // the upper clamp is log(half the action range) (docs/DESIGN.md)
   double init_log_std = -0.5;  // bias of the raw log-std head at init (inside the clamp, below log(bound))
   template <class V>
   void visit(V& v) {
@@ -117,7 +117,7 @@ struct InferenceConfig {
   std::vector<int> hidden = {100, 100};  // Table 1
   double learning_rate = 1e-4;
   int history = 3;            // H
-  double log_std_min = -5.0;  // DESIGN.md: [-5, 2]
+  double log_std_min = -5.0;  // docs/DESIGN.md: [-5, 2]
   double log_std_max = 2.0;
   template <class V>
   void visit(V& v) {
@@ -170,7 +170,7 @@ struct LearnerConfig {
   double alpha2 = 1e-5;  // weight of log q_ψ(z|a,s^H) in r̂ (eq. 3)
   double alpha3 = 1e-4;  // weight of H[π_θ(·|s,z)] in r̂ and the actor objective
   int batch_size = 32;   // B sequences per update (each retrace.sequence_length steps)
-  // The fixes of issue 10 (experiments/RESULTS.md, "Making the embedding learn"); each keeps the old
+  // The fixes that made the embedding learn (experiments/RESULTS.md, "Making the embedding learn"); each keeps the old
   // behaviour reachable:
   // - prior_kl: β of −β mean_t KL(p_φ(z|t) ‖ prior) in the actor objective, prior N(0, I) (Gaussian) or
   //   Bernoulli(½) per bit. For a Gaussian it adds the pull μ → 0 that H[p(z|t)] lacks and anchors σ at 1;

@@ -1,4 +1,4 @@
-// Episode replay (paper section 3.3, A.2; DESIGN.md "Replay"): storage, uniform sequence sampling, checkpoints.
+// Episode replay (paper section 3.3, A.2; docs/DESIGN.md "Replay"): storage, uniform sequence sampling, checkpoints.
 #include "agent/replay_buffer.h"
 #include "agent/config_check.h"
 
@@ -251,7 +251,7 @@ void ReplayBuffer::sample(int batch_size, int sequence_length, int history, Rng&
       out.step(col) = j;
 
       // s^H = [s_{j-H}, ..., s_j]: the segment starts at the episode start or at the last z switch
-      // (DESIGN.md "z schedule"); earlier slots repeat the segment's first observation.
+      // (docs/DESIGN.md "z schedule"); earlier slots repeat the segment's first observation.
       int seg = j;
       if (ep.z.cols() == 1) {
         seg = std::max(0, j - H);

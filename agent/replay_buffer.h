@@ -1,4 +1,4 @@
-// Episode replay for off-policy learning (paper section 3.3 and A.2; DESIGN.md "Replay").
+// Episode replay for off-policy learning (paper section 3.3 and A.2; docs/DESIGN.md "Replay").
 // Whole episodes are stored: s_j, the unclipped Gaussian sample u_j, r_j, the task id t, the z that was
 // acted on, log b(u_j|z,s_j,t), log b(z|t), how the episode ended (terminal or truncated) and its final
 // observation s_T, so the learner can bootstrap after a time-limit truncation. Capacity is counted in

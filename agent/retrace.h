@@ -1,5 +1,5 @@
-// Retrace targets for the critic (paper eq. 7, section A.2; Munos et al. 2016; DESIGN.md "Critic").
-// The paper typesets eq. 7 loosely; DESIGN.md settles the form used here:
+// Retrace targets for the critic (paper eq. 7, section A.2; Munos et al. 2016; docs/DESIGN.md "Critic").
+// The paper typesets eq. 7 loosely; docs/DESIGN.md settles the form used here:
 //   Q_ret(s_i,a_i) = Q'(s_i,a_i) + Σ_{j≥i} γ^{j−i} (Π_{k=i+1..j} c_k) [r̂_j + γ E_π Q'(s_{j+1},·) − Q'(s_j,a_j)]
 // computed backwards over each sampled sequence, bootstrapped after N steps with E_π Q'(s_N,·) (no λ),
 // with zero value after a true terminal and a bootstrap from the stored final observation after a truncation.

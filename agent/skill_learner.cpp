@@ -1,4 +1,4 @@
-// The skill-embedding learner's update (paper sections 3-4, eq. 3, 5, 6, 7, 14, 15; DESIGN.md "The algorithm").
+// The skill-embedding learner's update (paper sections 3-4, eq. 3, 5, 6, 7, 14, 15; docs/DESIGN.md "The algorithm").
 #include "agent/skill_learner.h"
 
 #include <cmath>
@@ -56,7 +56,7 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
       }
     }
   }
-  // log σ ≤ log(half the action range) (DESIGN.md): one bound for all dimensions, the widest.
+  // log σ ≤ log(half the action range) (docs/DESIGN.md): one bound for all dimensions, the widest.
   log_std_max_policy_ = std::log(half_.maxCoeff());
   if (!(Scalar(config_.policy.log_std_min) < log_std_max_policy_))
     throw std::invalid_argument("config: policy.log_std_min must be below log(action half range)");

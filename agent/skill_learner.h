@@ -1,4 +1,4 @@
-// The off-policy skill-embedding learner (paper sections 3-4, appendix A.2-A.5; DESIGN.md "The algorithm"):
+// The off-policy skill-embedding learner (paper sections 3-4, appendix A.2-A.5; docs/DESIGN.md "The algorithm"):
 // the networks p_φ(z|t), π_θ(a|s,z), q_ψ(z|a,s^H), Q_ω(s,a;z,t) with a target copy Q_ω', and one update:
 //   r̂ recomputed with the current networks (eq. 3), Retrace targets with E_π Q' from M samples (eq. 7),
 //   critic regression (A.2), stochastic value gradients for π_θ and p_φ with α1 H[p(z|t)] and α3 H[π]
@@ -212,7 +212,7 @@ class SkillLearnerT {
 using SkillLearner = SkillLearnerT<float>;
 
 // The policy head, shared by the learner and the actors: raw network output [m; l] (2A × n) →
-//   mean = center + half ⊙ tanh(m)   (bounded mean, DESIGN.md pitfall),  log σ = clamp(l, lo, hi).
+//   mean = center + half ⊙ tanh(m)   (bounded mean, docs/DESIGN.md pitfall),  log σ = clamp(l, lo, hi).
 template <typename Scalar>
 void policyHead(const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>& raw,
                 const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>& center,

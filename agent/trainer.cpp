@@ -1,4 +1,4 @@
-// Acting and learning: deterministic and threaded schedules (DESIGN.md "Acting and learning").
+// Acting and learning: deterministic and threaded schedules (docs/DESIGN.md "Acting and learning").
 #include "agent/trainer.h"
 
 #include <chrono>

@@ -1,4 +1,4 @@
-// Acting and learning (paper section 6: asynchronous workers, synchronous updates; DESIGN.md "Acting and
+// Acting and learning (paper section 6: asynchronous workers, synchronous updates; docs/DESIGN.md "Acting and
 // learning"). A Trainer owns the learner, the replay and the actors:
 //   - deterministic mode (trainer.deterministic = true): one thread; collect one episode, then run the
 //     updates the replay ratio allows; every output is bit-identical for the same seed (wall time aside);

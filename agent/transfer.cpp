@@ -1,4 +1,4 @@
-// Transfer over the learned embedding (paper section 5; DESIGN.md "Transfer"), and the NLopt search baseline.
+// Transfer over the learned embedding (paper section 5; docs/DESIGN.md "Transfer"), and the NLopt search baseline.
 #include "agent/transfer.h"
 
 #include <algorithm>
@@ -49,7 +49,7 @@ Eigen::VectorXd FrozenSkill::act(const Eigen::VectorXd& s, const Eigen::VectorXf
   if (cond_ > 0) x_.col(0).tail(cond_) = c;
   const Eigen::MatrixXf raw = policy_.forward(x_);
   policyHead<float>(raw, center_, half_, ls_lo_, ls_hi_, mean_, log_std_);
-  // a ~ π(·|s, z): the frozen policy samples its actions (DESIGN.md "Transfer")
+  // a ~ π(·|s, z): the frozen policy samples its actions (docs/DESIGN.md "Transfer")
   if (mean_action) {
     u_ = mean_;
   } else {
@@ -162,7 +162,7 @@ dynamics::StepResult TransferEnvironment::step(const Eigen::VectorXd& u) {
   const Eigen::VectorXf zf = zc.cast<float>();
   ++counters_.steps;
   dynamics::StepResult out;
-  // r^h = Σ_{k < K_h} r_k, z held (DESIGN.md "Transfer")
+  // r^h = Σ_{k < K_h} r_k, z held (docs/DESIGN.md "Transfer")
   for (int k = 0; k < hold_; ++k) {
     const Eigen::VectorXd a = skill_.act(map_.apply(obs_), zf, skill_rng_, /*mean_action=*/false);
     dynamics::StepResult r = base_->step(a);

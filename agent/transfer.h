@@ -1,4 +1,4 @@
-// Transfer over the learned embedding (paper section 5, Fig. 4; DESIGN.md "Transfer", "Beyond the paper").
+// Transfer over the learned embedding (paper section 5, Fig. 4; docs/DESIGN.md "Transfer", "Beyond the paper").
 // The skill policy π_θ(a|s,z) is frozen; a new task is solved by a high-level Gaussian policy f_ϑ(z|x) on
 // the new task's observation x, learned by the SAME learner machinery (a `flat` SkillLearner + Trainer) on
 // a wrapped environment whose action is z:

@@ -1,7 +1,7 @@
-// Speed of the manipulation scenes (issue 6, "Speed"): control steps per second at the control rate with
+// Speed of the manipulation scenes: control steps per second at the control rate with
 // random torques and with a scripted contact-heavy motion (the fingers pressing the block), and the reset
 // time, in thread CPU time (per core; the machine is shared). Speed is measured here, never asserted in
-// tests (DESIGN.md, "Conventions").
+// tests (docs/DESIGN.md, "Conventions").
 #pragma once
 
 #include <string>

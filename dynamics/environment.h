@@ -1,4 +1,4 @@
-// The Environment interface every scene implements (DESIGN.md, "Layout"): an episodic MDP with a task id.
+// The Environment interface every scene implements (docs/DESIGN.md, "Layout"): an episodic MDP with a task id.
 // reset(task, rng) starts an episode of task t; step(a) advances one control period and returns
 // (observation, reward, terminal, truncated). A scene is built once; an episode's state lives in a
 // SimTK::State, so reset never rebuilds the system.
@@ -33,7 +33,7 @@ struct StepResult {
   std::string truncation_reason;  // "" | "horizon" | "simulation-error" | "non-finite-state"
 };
 
-// Counters a run reports: numerical trouble is counted, not fatal (DESIGN.md, "Conventions").
+// Counters a run reports: numerical trouble is counted, not fatal (docs/DESIGN.md, "Conventions").
 struct EnvCounters {
   std::int64_t steps = 0;
   std::int64_t episodes = 0;

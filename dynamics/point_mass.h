@@ -21,7 +21,7 @@
 
 namespace skillspace::dynamics {
 
-// The task sets of DESIGN.md's studies. Directions index `directions_deg`.
+// The task sets of docs/DESIGN.md's studies. Directions index `directions_deg`.
 //   multigoal       T = 1, reward inside any of the four goals
 //   duplicate       T = 4, goals (0, 1, 0, 2): tasks 1 and 3 (1-based) are identical
 //   two-goal        T = 2, goals right (0°) and left (180°)

@@ -1,4 +1,4 @@
-// Scene pictures via gnuplot (issue 6, "Pictures"). See render.h.
+// Scene pictures via gnuplot. See render.h.
 #include "dynamics/render.h"
 
 #include <algorithm>

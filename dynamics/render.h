@@ -1,4 +1,4 @@
-// Pictures of the manipulation scenes (issue 6, "Pictures"; the tasks of section 6.2): a top view (x–y)
+// Pictures of the manipulation scenes (the tasks of section 6.2): a top view (x–y)
 // and a side view (x–z) side by side, drawn headless by gnuplot (pngcairo) from a scene's state: the arm's
 // links as a polyline through the joint origins, the fingers, the block, the active obstacles (walls,
 // L-wall, table), the rail, the spring or string, and the goal; optionally a rollout's block and

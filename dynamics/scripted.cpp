@@ -1,4 +1,4 @@
-// Scripted solvers: NLopt IK + gravity-compensated PD (issue 6; section 6.2). See scripted.h.
+// Scripted solvers: NLopt IK + gravity-compensated PD (section 6.2). See scripted.h.
 #include "dynamics/scripted.h"
 
 #include <algorithm>

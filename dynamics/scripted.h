@@ -1,4 +1,4 @@
-// Scripted solvers for the manipulation tasks of section 6.2 (issue 6, "Scripted solvers"; no learning):
+// Scripted solvers for the manipulation tasks of section 6.2 (no learning):
 // end-effector inverse kinematics with NLopt and a gravity-compensated PD joint controller that push the
 // block to the goal (push-to-goal) and grasp and lift it (lift). They show the pre-training tasks are
 // solvable in our physics and serve as tests.

@@ -1,4 +1,4 @@
-// `skillspace report DIR` over a batch of runs (issue 5). The batch scripts (experiments/scripts/) write one
+// `skillspace report DIR` over a batch of runs. The batch scripts (experiments/scripts/) write one
 // complete one-seed run directory per process:
 //   run_seeds.sh             OUT/seed-<s>/
 //   sweep.sh, sweep_slurm.sh OUT/<key=value,...>/seed-<s>/

@@ -1,4 +1,4 @@
-// TOML configs mapped onto plain structs (DESIGN.md, "Conventions"). A config struct declares its
+// TOML configs mapped onto plain structs (docs/DESIGN.md, "Conventions"). A config struct declares its
 // defaults at the members and lists every key once, in a template `visit`:
 //
 //   template <class V> void visit(V& v) {

@@ -1,4 +1,4 @@
-// Checkpoints (issue 4): round trips of every section type, refusal of truncated / corrupt / foreign files
+// Checkpoints: round trips of every section type, refusal of truncated / corrupt / foreign files
 // with the previous checkpoint left untouched, crash between write and rename, non-finite values refused.
 #include "agent/checkpoint.h"
 

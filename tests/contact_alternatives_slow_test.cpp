@@ -1,4 +1,4 @@
-// Contact alternatives for the manipulation scenes (issue 6, item 3; dynamics/README.md, "Contact:
+// Contact alternatives for the manipulation scenes (dynamics/README.md, "Contact:
 // alternatives measured"): a 5 cm, 0.1 kg block on a floor and a 1.2 cm fingertip-like sphere, with
 //   penalty      the project's ManipulationContact (sample points vs the floor, sphere vs oriented box)
 //   mesh-rN      Simbody's ElasticFoundationForce, the block a ContactGeometry::TriangleMesh from

@@ -506,7 +506,7 @@ TEST(Bernoulli, SaturatedLogitsGiveFiniteValuesAndGradients) {
   Bernoulli<float>::entropy(logits_f, h_f);
   Bernoulli<float>::kl(logits_f, -logits_f, kl_f);
   EXPECT_TRUE(h_f.allFinite() && kl_f.allFinite());
-  // A clamp keeps logits where the entropy gradient has not vanished (DESIGN.md pitfalls).
+  // A clamp keeps logits where the entropy gradient has not vanished (docs/DESIGN.md pitfalls).
   MatrixD clamped(2, 2);
   Clamp<double>::forward(logits, -8.0, 8.0, clamped);
   EXPECT_EQ(clamped.cwiseAbs().maxCoeff(), 8.0);

@@ -1,8 +1,8 @@
-// A test-sized regression of issue 10 on four-directions (the pre-training of pointmass-transfer): with the
+// A test-sized regression of the embedding fixes on four-directions (the pre-training of pointmass-transfer): with the
 // shipped config (experiments/configs/pointmass-transfer.toml, [pretrain]) the Gaussian embedding stays
 // anchored, max_t,k |μ_t,k| < 3, and no embedding parameter sits at a clamp bound.
 //
-// It fails on the config before issue 10 (embedding learning rate 1e-3, no prior anchor, clamps whose
+// It fails on the config before the embedding fixes (embedding learning rate 1e-3, no prior anchor, clamps whose
 // gradient is zero outside their bounds): that run reaches max |μ| = 3.45 at update 1,500 and 4.4 at
 // update 1,900 (four-directions, seed 0, env_steps 20000; experiments/RESULTS.md, "Making the embedding learn").
 #include <gtest/gtest.h>

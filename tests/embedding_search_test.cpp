@@ -1,4 +1,4 @@
-// Embedding search (issue 4, `nlopt-search`): known maxima found within the budget, common seeds for every
+// Embedding search (`nlopt-search`): known maxima found within the budget, common seeds for every
 // candidate, fresh seeds for the winner, sequence search, budget and config checks.
 #include "agent/embedding_search.h"
 

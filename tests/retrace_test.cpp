@@ -1,5 +1,5 @@
 // Tests of agent/retrace.h: the backward recursion vs one-step targets, n-step returns and the direct sum
-// of eq. 7 (as settled in DESIGN.md); traces c_k; RetraceConfig validation.
+// of eq. 7 (as settled in docs/DESIGN.md); traces c_k; RetraceConfig validation.
 #include "agent/retrace.h"
 
 #include <gtest/gtest.h>

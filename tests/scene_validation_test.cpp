@@ -1,4 +1,4 @@
-// Validation of the manipulation scenes (issue 6): energy, spring, string, rail, creep, grasp, observation
+// Validation of the manipulation scenes: energy, spring, string, rail, creep, grasp, observation
 // layout, robustness. E_ref = total mass × g × reach + the largest kinetic energy of the run.
 #include <gtest/gtest.h>
 

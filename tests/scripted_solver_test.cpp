@@ -1,4 +1,4 @@
-// Scripted solvers (dynamics/scripted.h; issue 6): NLopt IK reaches a reachable target, the scripted push
+// Scripted solvers (dynamics/scripted.h): NLopt IK reaches a reachable target, the scripted push
 // ends inside the goal region (push-to-goal, table-push, l-wall), the rail-push script places the block at
 // the table-top centre, the spring-wall script holds it in the goal region, the scripted lift raises the
 // block above the lift threshold, and a grasped block slips < 5 mm in 2 s.

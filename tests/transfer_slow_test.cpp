@@ -1,4 +1,4 @@
-// The R_ref checks of transfer (agent/transfer.h; issue 4 tests): on a new task equal to pre-training task k,
+// The R_ref checks of transfer (agent/transfer.h): on a new task equal to pre-training task k,
 // nlopt-search finds a z whose mean return is >= R_ref - tol, and the high-level policy reaches R_ref - tol
 // too, where R_ref is the frozen policy's mean return on task k with z ~ p(z|t_k). Needs a pre-training that
 // actually learned the tasks, hence slow.
