@@ -2,6 +2,7 @@
 #include "agent/checkpoint.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
@@ -359,6 +360,11 @@ void Checkpoint::write(const std::string& path) const {
 }
 
 Checkpoint Checkpoint::read(const std::string& path) {
+  {  // only a regular file: a FIFO would block the reader, a device (/dev/zero) never end
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+      throw CheckpointError("checkpoint " + quoted(path) + ": not a regular file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CheckpointError("checkpoint " + quoted(path) + ": cannot open: " + errnoText());
   std::ostringstream buffer;

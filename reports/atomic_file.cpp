@@ -1,6 +1,7 @@
 #include "reports/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -77,12 +78,48 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& conte
   f.commit();
 }
 
-std::string readFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path.string());
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+std::string readFile(const std::filesystem::path& path, std::uintmax_t max_bytes) {
+  // O_NONBLOCK: opening a FIFO does not wait for a writer; fstat then refuses anything but a regular file.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) throw UnreadableFileError("cannot read " + path.string() + ": no such file");
+    if (err == ENAMETOOLONG) throw UnreadableFileError("cannot read " + path.string() + ": the file name is too long");
+    if (err == ENOTDIR) throw UnreadableFileError("cannot read " + path.string() + ": a component of the path is not a directory");
+    if (err == EACCES) throw UnreadableFileError("cannot read " + path.string() + ": permission denied");
+    if (err == ELOOP) throw UnreadableFileError("cannot read " + path.string() + ": too many levels of symbolic links");
+    throw std::runtime_error("cannot read " + path.string() + ": " + std::generic_category().message(err));
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw std::runtime_error("cannot read " + path.string() + ": " + std::generic_category().message(errno));
+  if (S_ISDIR(st.st_mode)) throw UnreadableFileError("cannot read " + path.string() + ": it is a directory, not a file");
+  if (!S_ISREG(st.st_mode))
+    throw UnreadableFileError("cannot read " + path.string() + ": not a regular file (" +
+                              (S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device" : S_ISSOCK(st.st_mode) ? "a socket" : "a special file") +
+                              "); pass a regular file");
+  auto tooLarge = [&] {
+    return UnreadableFileError("cannot read " + path.string() + ": it is larger than the limit of " +
+                               std::to_string(max_bytes) + " bytes");
+  };
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) throw tooLarge();
+  std::string text;
+  text.reserve(static_cast<std::size_t>(st.st_size));
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("cannot read " + path.string() + ": " + std::generic_category().message(errno));
+    }
+    if (n == 0) break;
+    text.append(buf, static_cast<std::size_t>(n));
+    if (text.size() > max_bytes) throw tooLarge();  // a file that grows while it is read
+  }
+  return text;
 }
 
 }  // namespace skillspace::reports

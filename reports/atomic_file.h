@@ -3,7 +3,9 @@
 #pragma once
 
 #include <filesystem>
+#include <cstdint>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 namespace skillspace::reports {
@@ -11,8 +13,19 @@ namespace skillspace::reports {
 // Writes `content` to `path` atomically. Throws std::runtime_error naming the path on failure.
 void writeFileAtomic(const std::filesystem::path& path, const std::string& content);
 
-// Reads a whole file; throws std::runtime_error naming the path if it cannot be read.
-std::string readFile(const std::filesystem::path& path);
+// The largest file readFile reads by default (configs, manifests, CSV files, summaries): 1 GiB.
+constexpr std::uintmax_t kMaxReadBytes = std::uintmax_t(1) << 30;
+
+// Thrown by readFile for a path that is not a regular file (a directory, a FIFO, a device such as
+// /dev/zero, also through a symlink) or one larger than the cap: bad user input, not a failure.
+struct UnreadableFileError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Reads a whole regular file of at most `max_bytes` bytes; throws UnreadableFileError naming the path for
+// anything else (it never blocks on a FIFO nor reads a device without end), std::runtime_error naming the
+// path if it cannot be read.
+std::string readFile(const std::filesystem::path& path, std::uintmax_t max_bytes = kMaxReadBytes);
 
 // A stream to `path + ".tmp"` that becomes `path` on commit(); destroyed without commit, the
 // temporary is removed and `path` is untouched.
