@@ -72,7 +72,8 @@ class PointMassRandom final : public ConfiguredStudy<PointMassRandomConfig> {
   }
 
   std::vector<std::string> report(const std::filesystem::path& dir, std::ostream&) override {
-    const reports::CsvTable t = reports::readCsv(dir / "episodes.csv");
+    const reports::CsvTable t = reports::readCsvChecked(
+        dir / "episodes.csv", {"study", "variant", "seed", "episode", "task", "return", "length"}, {"study", "variant"});
     const auto cv = t.column("variant"), cs = t.column("seed"), cr = t.column("return"), cl = t.column("length");
     // variant -> seed -> (episodes, reached, sum of returns, sum of lengths)
     struct Acc { double n = 0, reached = 0, ret = 0, len = 0; };

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -44,10 +45,31 @@ struct CsvTable {
   // The index of a column; throws std::runtime_error naming the file and the column when absent.
   std::size_t column(const std::string& name) const;
   std::string source;  // the file it came from, for messages
+  std::vector<std::size_t> lines;  // lines[i]: the 1-based line of the file where rows[i] starts
+  // The number in row `row`, column `column` (a decimal or "nan", "inf", "-inf", as formatNumber writes);
+  // throws CsvError naming the file, line and column for anything else.
+  double number(std::size_t row, std::size_t column) const;
+  // Checks that every cell of the named columns is a number (number()); throws CsvError at the first that is not.
+  void requireNumbers(const std::vector<std::string>& columns) const;
 };
 
-// Reads a CSV written by CsvWriter (RFC 4180 quoting). Throws std::runtime_error naming the file and
-// line on a malformed file (a row whose field count differs from the header's).
+// A malformed or garbled CSV file (bad user input at the CLI: exit 2); the message names the file, line and
+// column.
+struct CsvError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Parses a whole field as a number as formatNumber writes it (and integers); false for anything else.
+bool parseCsvNumber(const std::string& field, double& value);
+
+// Reads `path` and checks it is a file of the study's schema: the header equals `header`, and every cell
+// of a column not in `text_columns` is a number. Throws CsvError naming the file, line and column.
+CsvTable readCsvChecked(const std::filesystem::path& path, const std::vector<std::string>& header,
+                        const std::vector<std::string>& text_columns);
+
+// Reads a CSV written by CsvWriter (RFC 4180 quoting). Throws CsvError naming the file and line on a
+// malformed file (a row whose field count differs from the header's); readFile's errors for a file that is
+// missing, not regular or too large.
 CsvTable readCsv(const std::filesystem::path& path);
 
 }  // namespace skillspace::reports
