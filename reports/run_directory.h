@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,29 @@ struct RunDirectoryError : std::runtime_error {
 // RunDirectoryError unless `force`; with `force`, the earlier files stay until each is replaced.
 void prepareRunDirectory(const std::filesystem::path& dir, bool force);
 bool holdsRun(const std::filesystem::path& dir);
+
+// An exclusive lock on a run directory, held while `skillspace run`, `run --resume` or `report` works in
+// it: flock(2) on DIR/.skillspace.lock, a file holding the owner's pid. The kernel drops the lock when the
+// process ends, however it ends, so a killed run leaves at most a stale file that the next process takes
+// over. A file this process created is removed when the lock is released, and so is one it marked; a
+// stale one it neither created nor marked (a refused --resume) is left byte for byte as it was.
+class RunLock {
+ public:
+  static constexpr const char* kFileName = ".skillspace.lock";
+  // Takes the lock on the existing directory `dir`; throws RunDirectoryError naming the pid in the file
+  // when another process holds it, or naming the file when it cannot be created.
+  explicit RunLock(const std::filesystem::path& dir);
+  ~RunLock();
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+  // Writes this process's pid into the lock file (call once the work starts writing).
+  void markOwner();
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+  bool created_ = false, marked_ = false;
+};
 
 struct RunManifest {
   std::string study;
