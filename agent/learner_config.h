@@ -89,7 +89,7 @@ struct EmbeddingConfig {
   void visit(V& v) {
     v.field("family", family);
     v.field("z_size", z_size, 1, 64);
-    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);
     v.field("init_log_std", init_log_std, -20.0, 20.0);
@@ -116,7 +116,7 @@ struct PolicyConfig {
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
-    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("log_std_min", log_std_min, -20.0, 5.0);
     v.field("init_log_std", init_log_std, -20.0, 5.0);
   }
@@ -131,7 +131,7 @@ struct CriticConfig {
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
-    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("target_period", target_period, 1, 1000000);
   }
   void validate() const { detail::requireHidden(hidden, "critic.hidden"); }
@@ -147,7 +147,7 @@ struct InferenceConfig {
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
-    v.field("learning_rate", learning_rate, 0.0, 1.0);
+    v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("history", history, 0, 100);
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);

@@ -9,6 +9,7 @@
 #include "experiments/aggregate_runs.h"
 #include "experiments/bench.h"
 #include "experiments/config_io.h"
+#include "experiments/resources.h"
 #include "experiments/unit_runner.h"
 #include "experiments/study.h"
 #include "reports/atomic_file.h"
@@ -60,7 +61,40 @@ struct RunArgs {
   bool quiet = false;
   bool force = false;
   std::string resume;  // --resume RUN_DIR
+  std::string max_memory;  // --max-memory SIZE ("" when not given: kDefaultMaxMemoryBytes)
+  bool out_given = false, seeds_given = false, resume_given = false;
 };
+
+// A path given on the command line: not empty, at most PATH_MAX (4096) bytes and every component at most
+// NAME_MAX (255) bytes, so that it is refused here (exit 2) rather than by the file system mid-run.
+void checkPathArgument(const std::string& path, const std::string& what) {
+  if (path.empty()) throw ConfigError(what + " \"\": an empty path; name a directory or file, e.g. " + what + " out/run1");
+  if (path.size() > 4096)
+    throw ConfigError(what + ": the path is " + std::to_string(path.size()) + " bytes long, more than 4096; use a shorter one");
+  std::size_t start = 0;
+  while (start <= path.size()) {
+    const auto slash = path.find('/', start);
+    const std::size_t len = (slash == std::string::npos ? path.size() : slash) - start;
+    if (len > 255)
+      throw ConfigError(what + ": the path component \"" + path.substr(start, 40) + "...\" is " + std::to_string(len) +
+                        " bytes long, more than 255 (the file system's limit); use a shorter name");
+    if (slash == std::string::npos) break;
+    start = slash + 1;
+  }
+}
+
+// Refuses a run whose estimated memory (Study::estimateMemoryBytes) exceeds --max-memory.
+void checkMemory(const Study& study, const std::string& study_name, int jobs, const std::string& max_memory) {
+  const std::int64_t limit = max_memory.empty() ? kDefaultMaxMemoryBytes : parseByteSize(max_memory, "--max-memory");
+  const std::int64_t need = study.estimateMemoryBytes(jobs);
+  if (need > limit)
+    throw ConfigError(study_name + ": the run needs an estimated " + formatBytes(need) + " of memory (" +
+                      (jobs > 1 ? "with --jobs " + std::to_string(jobs) + ": " : "") +
+                      "its learners' networks, replays and batches), more than the limit of " + formatBytes(limit) +
+                      "; make the networks (learner.*.hidden), the replay (replay.capacity) or the batch smaller" +
+                      (jobs > 1 ? ", lower --jobs" : "") + ", or raise the limit with --max-memory SIZE (e.g. --max-memory " +
+                      std::to_string(need / (std::int64_t(1) << 30) + 1) + "G)");
+}
 
 // --jobs: "" (not given) is 1; N ≥ 1 runs up to N units at once; 0 one per hardware thread.
 int parseJobs(const std::string& text) {
@@ -74,18 +108,28 @@ int parseJobs(const std::string& text) {
 // Loads the config table: a study name (its embedded defaults) or a TOML file.
 toml::table loadTable(const std::string& target, std::string& study_name) {
   const bool is_file = target.size() > 5 && target.substr(target.size() - 5) == ".toml";
+  std::error_code ec;
+  if (!is_file && fs::is_directory(target, ec))
+    throw ConfigError(target + " is a directory, not a STUDY name or a FILE.toml; pass a study (see `skillspace list`), a "
+                      "config file ending in .toml, or --resume " + target + " to continue the run in it");
+  if (!is_file && fs::exists(target, ec) && target.find('/') != std::string::npos)
+    throw ConfigError(target + ": a config file must end in .toml (and a study is named by `skillspace list`)");
   if (is_file) {
-    if (!fs::exists(target)) throw ConfigError("config file " + target + " does not exist");
+    checkPathArgument(target, "config file");
+    if (!fs::exists(target, ec)) throw ConfigError("config file " + target + " does not exist");
     std::string text;
     try {
-      text = reports::readFile(target);
+      text = reports::readFile(target, std::uintmax_t(16) << 20);  // a config is a few kB: 16 MiB at most
     } catch (const std::exception& e) {
-      throw ConfigError(e.what());
+      throw ConfigError(std::string(e.what()) + " (a config file, FILE.toml)");
     }
     toml::table t = parseToml(text, target);
     const toml::node* s = t.get("study");
-    if (!s || !s->is_string())
+    if (!s)
       throw ConfigError(target + ": the key `study` (a string naming the study, see `skillspace list`) is missing");
+    if (!s->is_string())
+      throw ConfigError(target + ": study must be a string naming the study (see `skillspace list`), got " +
+                        TomlReader::describe(*s));
     study_name = s->as_string()->get();
     return t;
   }
@@ -115,8 +159,10 @@ int executeRun(Study& study, const fs::path& dir, reports::RunManifest& m, const
   return 0;
 }
 
-// `skillspace run --resume DIR`: the run in DIR continued with its own config.toml and thread count.
+// `skillspace run --resume DIR`: the run in DIR continued with its own config.toml and thread count. Every
+// check comes before the first write: a refused resume leaves every file as it was.
 int doResume(const RunArgs& a, bool threads_given) {
+  checkPathArgument(a.resume, "--resume");
   const fs::path dir(a.resume);
   const std::string how = "; pass the --out directory of an earlier `skillspace run`";
   if (!fs::is_directory(dir)) throw ConfigError("--resume " + a.resume + ": no such directory" + how);
@@ -124,11 +170,12 @@ int doResume(const RunArgs& a, bool threads_given) {
     throw ConfigError("--resume " + a.resume + ": no config.toml in it, so it holds no run to resume" + how);
   if (!fs::exists(dir / "manifest.json"))
     throw ConfigError("--resume " + a.resume + ": no manifest.json in it, so it holds no run to resume" + how);
-  if (!a.sets.empty() || !a.seeds.empty())
+  if (!a.sets.empty() || a.seeds_given)
     throw ConfigError("--resume continues the run with its own config (" + (dir / "config.toml").string() +
                       "); --set and --seeds cannot change it: drop them, or start a new run with another --out");
-  if (!a.out.empty() || a.force)
+  if (a.out_given || a.force)
     throw ConfigError("--resume " + a.resume + " writes into that directory; drop --out and --force");
+  reports::RunLock lock(dir);  // a second process on the same run is refused, naming the first one's pid
   reports::RunManifest m = readRunManifest(dir);
   if (m.status == "success") {
     std::cerr << "skillspace: " << dir.string() << " is already complete (manifest.json says success); nothing to do\n";
@@ -141,37 +188,55 @@ int doResume(const RunArgs& a, bool threads_given) {
       !(fs::exists(a.target) && fs::equivalent(a.target, dir / "config.toml")))
     throw ConfigError("--resume " + a.resume + " holds a run of " + study_name + ", not " + a.target +
                       "; drop the STUDY argument (the run's own config.toml is used)");
+  if (m.study != study_name)
+    throw ConfigError("--resume " + a.resume + ": manifest.json names the study " + m.study + " but config.toml " +
+                      study_name + "; one of them was edited: restore it, or rerun the study with --force");
   if (threads_given && a.threads != m.threads)
     throw ConfigError("--resume " + a.resume + " was run with --threads " + std::to_string(m.threads) +
                       ", got --threads " + std::to_string(a.threads) + "; drop --threads or pass the same");
   auto study = makeStudy(study_name);
   study->configure(table);
-  checkUnitCheckpoints(dir);  // a corrupt checkpoint is refused before anything is written
+  // The output does not depend on --jobs: a resume may use another one (default: the run's own).
+  if (!a.jobs.empty()) m.jobs = parseJobs(a.jobs);
+  checkMemory(*study, study_name, m.jobs, a.max_memory);
+  // A corrupt, foreign or edited checkpoint, or a units/ that is no directory, is refused before anything
+  // is written.
+  checkUnitCheckpoints(dir, study->resolvedConfig());
   if (m.git_revision != SKILLSPACE_GIT_REVISION)
     std::cerr << "skillspace: note: " << dir.string() << " was started by git " << m.git_revision
               << ", this is git " << SKILLSPACE_GIT_REVISION << "; a resumed run equals a straight one only for the same build\n";
-  // The output does not depend on --jobs: a resume may use another one (default: the run's own).
-  if (!a.jobs.empty()) m.jobs = parseJobs(a.jobs);
   m.resumed.push_back(reports::nowIso8601());
   if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << m.resumed.size() << ")\n";
+  lock.markOwner();
   return executeRun(*study, dir, m, a, true);
 }
 
 int doRun(const RunArgs& a, const std::string& command_line, bool threads_given) {
-  if (!a.resume.empty()) return doResume(a, threads_given);
+  if (a.resume_given) return doResume(a, threads_given);
   const int jobs = parseJobs(a.jobs);  // bad --jobs is refused before anything is written
   if (a.target.empty())
     throw ConfigError("run: name a STUDY (see `skillspace list`) or a FILE.toml, or pass --resume RUN_DIR to continue a run");
+  if (a.out_given) checkPathArgument(a.out, "--out");
+  if (a.seeds_given && a.seeds.empty())
+    throw ConfigError("--seeds \"\": no seeds given; expected e.g. 0-4 or 0,3,7 (drop --seeds to use the config's `seeds`)");
   std::string study_name;
   toml::table table = loadTable(a.target, study_name);
   for (const auto& s : a.sets) applyOverride(table, s);
   auto study = makeStudy(study_name);
   study->configure(table);
-  if (!a.seeds.empty()) study->setSeeds(parseSeedList(a.seeds));
+  if (a.seeds_given) {
+    study->setSeeds(parseSeedList(a.seeds));
+    study->configure(parseToml(study->resolvedConfig(), "the config with --seeds " + a.seeds));  // validated again
+  }
   if (study->seeds().empty()) throw ConfigError("seeds: at least one seed is needed, got []");
+  // The whole resolved config is valid (ranges, the rules across sections); now what it needs must fit.
+  checkMemory(*study, study_name, jobs, a.max_memory);
 
-  const fs::path dir = a.out.empty() ? fs::path("out") / study_name : fs::path(a.out);
+  const fs::path dir = a.out_given ? fs::path(a.out) : fs::path("out") / study_name;
   reports::prepareRunDirectory(dir, a.force);
+  reports::RunLock lock(dir);  // another process running in `dir` (with --force) is refused, naming its pid
+  reports::prepareRunDirectory(dir, a.force);  // again, under the lock: a run that started meanwhile is kept
+  lock.markOwner();
   // (the path in a comment line: a newline in it is written as \n, so the comment stays one line)
   std::string shown = (dir / "config.toml").string();
   for (std::size_t i = 0; (i = shown.find('\n', i)) != std::string::npos; i += 2) shown.replace(i, 1, "\\n");
@@ -196,7 +261,12 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
 // `skillspace report DIR`: one run directory, or the OUT of run_seeds.sh (seed-*/ runs, aggregated into DIR)
 // or of sweep.sh (combinations, each aggregated, and DIR/sweep.md); experiments/aggregate_runs.h.
 int doReport(const std::string& dir) {
+  checkPathArgument(dir, "report");
   const fs::path d(dir);
+  if (!fs::is_directory(d))
+    throw ConfigError(dir + " is not a run directory (" + (fs::exists(d) ? "not a directory" : "it does not exist") + ")" +
+                      "; pass the --out of a `skillspace run`, or the OUT of experiments/scripts/run_seeds.sh or sweep.sh");
+  reports::RunLock lock(d);  // not while a run (or another report) writes into it
   if (holdsSeedRuns(d) || holdsSweep(d)) {
     const auto written = holdsSeedRuns(d) ? aggregateSeeds(d, std::cerr) : aggregateSweep(d, std::cerr);
     for (const auto& f : written) std::cout << (d / f).string() << "\n";
@@ -245,6 +315,16 @@ int runCli(int argc, char** argv) {
   run->add_option("--resume", run_args.resume,
                   "Continue the interrupted or failed run in RUN_DIR from its checkpoints, with its own config.toml "
                   "(no --set, --seeds, --out, --force); a complete run is left as it is");
+  run->add_option("--max-memory", run_args.max_memory,
+                  "Refuse a run whose estimated memory (networks, replays, batches of the units run at once) exceeds "
+                  "SIZE, e.g. 512M, 8G (default 4G)")
+      ->type_name("SIZE");
+  run->footer(
+      "A config file must end in .toml (its `study` key names the study); a STUDY name runs that study's defaults "
+      "(experiments/configs/<study>.toml).\n"
+      "Exit codes: 0 success (or --resume of a complete run); 1 the run failed (manifest.json says failed: ...); "
+      "2 bad input (a config value, key or type, a missing or corrupt file, a bad argument, a run directory in use "
+      "by another process): refused with a message before anything is written.");
 
   auto* list = app.add_subcommand("list", "List the studies, one line each");
 
@@ -277,13 +357,19 @@ int runCli(int argc, char** argv) {
   }
 
   try {
-    if (*run) return doRun(run_args, joinArgs(argc, argv), run->count("--threads") > 0);
+    if (*run) {
+      run_args.out_given = run->count("--out") > 0;
+      run_args.seeds_given = run->count("--seeds") > 0;
+      run_args.resume_given = run->count("--resume") > 0;
+      return doRun(run_args, joinArgs(argc, argv), run->count("--threads") > 0);
+    }
     if (*list) {
       for (const auto& s : studyRegistry()) std::cout << s.name << "\t" << s.description << "\n";
       return 0;
     }
     if (*report) return doReport(report_dir);
     if (*render) {
+      checkPathArgument(render_out, "--out");
       try {
         dynamics::renderScene(render_scene, render_out);
       } catch (const dynamics::RenderError& e) {
@@ -302,6 +388,9 @@ int runCli(int argc, char** argv) {
     std::cerr << "skillspace: error: " << e.what() << "\n";
     return 2;
   } catch (const reports::RunDirectoryError& e) {
+    std::cerr << "skillspace: error: " << e.what() << "\n";
+    return 2;
+  } catch (const reports::UnreadableFileError& e) {
     std::cerr << "skillspace: error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

@@ -32,6 +32,22 @@ struct ConfigError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// `prefix` + "." + `msg` for a message of a section's validate(), without repeating the components the
+// message already names: ("learner.embedding", "embedding.log_std_min ...") gives
+// "learner.embedding.log_std_min ...", ("learner", "learner.x ...") "learner.x ...".
+inline std::string joinKeyPath(const std::string& prefix, const std::string& msg) {
+  if (prefix.empty() || msg.rfind(prefix + ".", 0) == 0 || msg.rfind(prefix + " ", 0) == 0) return msg;
+  // the longest tail of prefix's components that the message starts with
+  for (std::size_t start = 0; start < prefix.size();) {
+    const std::string tail = prefix.substr(start);
+    if (msg.rfind(tail + ".", 0) == 0 || msg.rfind(tail + " ", 0) == 0) return prefix.substr(0, start) + msg;
+    const auto dot = prefix.find('.', start);
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return prefix + "." + msg;
+}
+
 // Calls validate() when the struct has one, prefixing its message with the section path.
 template <class S>
 auto callValidate(const S& s, const std::string& prefix, int) -> decltype(s.validate(), void()) {
@@ -40,8 +56,7 @@ auto callValidate(const S& s, const std::string& prefix, int) -> decltype(s.vali
   } catch (const std::invalid_argument& e) {
     std::string msg = e.what();
     if (msg.rfind("config: ", 0) == 0) msg = msg.substr(8);  // agent/ messages carry this prefix
-    if (prefix.empty() || msg.rfind(prefix, 0) == 0) throw ConfigError(msg);
-    throw ConfigError(prefix + "." + msg);
+    throw ConfigError(joinKeyPath(prefix, msg));
   }
 }
 template <class S>

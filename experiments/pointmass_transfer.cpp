@@ -10,6 +10,7 @@
 #include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
 #include "analysis/aggregate.h"
+#include "experiments/resources.h"
 #include "experiments/unit_runner.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
@@ -23,6 +24,52 @@ void PointMassTransferConfig::validate() const {
   if (tasks.empty() || methods.empty()) throw std::invalid_argument("tasks and methods must not be empty");
   agent::LearnerConfig p = pretrain;
   p.validate();
+  // Each environment the study builds (pre-training on four-directions, then each task) and the learners'
+  // rules across sections (agent/learner_budget.h), before the run starts.
+  auto envFor = [&](const std::string& task) {
+    dynamics::PointMassConfig e = env;
+    e.task_set = task;
+    try {
+      e.validate();
+    } catch (const std::invalid_argument& err) {
+      std::string msg = err.what();  // dynamics' message names the keys of [env] without the section
+      for (const char* key : {"sequence_second", "directions_deg"})
+        for (auto i = msg.find(std::string(" ") + key); i != std::string::npos; i = msg.find(std::string(" ") + key, i + 5))
+          msg.insert(i + 1, "env.");
+      throw std::invalid_argument("env." + msg + " (for task_set \"" + task + "\")");
+    }
+    return e;
+  };
+  agent::checkLearnerFits(p, pointMassShape(envFor("four-directions")), "pretrain", "env.horizon");
+  bool flat = false;
+  for (const auto m : methods) flat = flat || m == agent::TransferMethod::kFlat;
+  for (const std::string& task : tasks) {
+    agent::LearnerShape shape = pointMassShape(envFor(task));
+    // The high-level learner acts every hold_steps low-level steps; flat acts at every step.
+    if (!flat) shape.horizon = (shape.horizon + transfer.hold_steps - 1) / transfer.hold_steps;
+    agent::checkLearnerFits(transfer.learner, shape, "transfer.learner",
+                            flat ? "env.horizon" : "env.horizon / transfer.hold_steps");
+  }
+}
+
+std::int64_t PointMassTransferConfig::estimateMemoryBytes(int jobs) const {
+  dynamics::PointMassConfig e = env;
+  e.task_set = "four-directions";
+  const agent::LearnerShape pre_shape = pointMassShape(e);
+  agent::LearnerConfig pre = pretrain;
+  pre.variant = agent::Variant::kEmbedding;
+  const std::int64_t pre_bytes = agent::estimateLearnerBytes(pre, pre_shape);
+  pre.replay.capacity = 0;
+  const std::int64_t pre_nets = agent::estimateLearnerBytes(pre, pre_shape);  // a kept learner, no replay
+  agent::LearnerShape high = pre_shape;  // the high-level learner: its action is z (d_z) or the task vector (T)
+  high.action_size = std::max({pre.embedding.z_size, pre_shape.task_count, pre_shape.action_size});
+  high.observation_size = pre_shape.observation_size + 1;
+  const std::int64_t transfer_bytes = agent::estimateLearnerBytes(transfer.learner, high) + pre_nets;
+  const std::int64_t variants = 3, n_seeds = std::int64_t(seeds.size());
+  const std::int64_t units = n_seeds * (variants + std::int64_t(tasks.size() * methods.size()));
+  const std::int64_t at_once = std::max<std::int64_t>(1, std::min<std::int64_t>(jobs, units));
+  const double total = double(std::max(pre_bytes, transfer_bytes)) * double(at_once) + double(pre_nets) * double(variants * n_seeds);
+  return total > 9e18 ? INT64_MAX : static_cast<std::int64_t>(total);
 }
 
 namespace {
@@ -38,6 +85,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
   // checkpointed every checkpoint_period environment steps; then "transfer-<task>-<method>-seed<s>", whose
   // state is only its rows once finished (an unfinished transfer is rerun from its start). Up to ctx.jobs
   // units at once: every pre-training, then every transfer.
+  std::int64_t estimateMemoryBytes(int jobs) const override { return config_.estimateMemoryBytes(jobs); }
+
   void run(RunContext& ctx) override {
     const auto& c = config_;
     std::set<agent::Variant> variants;  // the pre-trainings the methods need, in the enum's order
@@ -150,7 +199,8 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
     } catch (const ConfigError& e) {
       throw std::runtime_error(e.what());
     }
-    const auto t = reports::readCsv(dir / "transfer.csv");
+    const auto t = reports::readCsvChecked(dir / "transfer.csv", {"study", "task", "method", "seed", "env_steps", "return_mean"},
+                                           {"study", "task", "method"});
     const auto ct = t.column("task"), cm = t.column("method"), cs = t.column("seed"), ce = t.column("env_steps"),
                cr = t.column("return_mean");
     // (task, method) -> seed -> curve

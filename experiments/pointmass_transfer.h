@@ -45,6 +45,8 @@ struct PointMassTransferConfig {
     v.section("transfer", transfer);
   }
   void validate() const;
+  // The bytes the run's learners hold at once with up to `jobs` units running (an estimate, Study).
+  std::int64_t estimateMemoryBytes(int jobs) const;
 };
 
 std::unique_ptr<Study> makePointMassTransferStudy();

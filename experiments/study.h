@@ -3,6 +3,7 @@
 // summary.md (and figures) from those CSVs alone.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
@@ -44,6 +45,13 @@ class Study {
   virtual std::vector<int> seeds() const = 0;
   virtual void setSeeds(const std::vector<int>& seeds) = 0;
   virtual void run(RunContext& context) = 0;
+  // An estimate of the memory the run holds at once with up to `jobs` units running (its learners with
+  // their replays and batches, agent/learner_budget.h), checked against --max-memory before anything is
+  // written; 0 when it is small or not known.
+  virtual std::int64_t estimateMemoryBytes(int jobs) const {
+    (void)jobs;
+    return 0;
+  }
   // Regenerates summary.md (and figures) from the CSVs in `dir`; returns the files written.
   virtual std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) = 0;
 };

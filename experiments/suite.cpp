@@ -1,5 +1,6 @@
 #include "experiments/suite.h"
 
+#include <algorithm>
 #include <ostream>
 
 #include "experiments/unit_runner.h"
@@ -20,6 +21,18 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
   // Each study is a complete run directory of its own, run by runInDirectory (experiments/unit_runner.h)
   // under a manifest with the suite's provenance. On --resume a study whose manifest says success is kept
   // as it is, an unfinished one continues from its units/ checkpoints.
+  // The studies run one after another: the largest of them, each at its defaults with the suite's seeds.
+  std::int64_t estimateMemoryBytes(int jobs) const override {
+    std::int64_t most = 0;
+    for (const auto& s : config_.studies) {
+      auto study = makeStudy(s);
+      study->configure(parseToml(defaultConfigText(s), "experiments/configs/" + s + ".toml"));
+      study->setSeeds(config_.seeds);
+      most = std::max(most, study->estimateMemoryBytes(jobs));
+    }
+    return most;
+  }
+
   void run(RunContext& ctx) override {
     for (const auto& s : config_.studies) {
       const auto dir = ctx.dir / s;

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "experiments/config_io.h"
+#include "experiments/study.h"
 #include "agent/learner_checkpoint.h"
 #include "reports/atomic_file.h"
 
@@ -141,17 +142,26 @@ RunUnits::RunUnits(const fs::path& run_dir, bool resume, std::string config)
     remove(run_dir);
     return;
   }
-  if (!fs::is_directory(dir_)) return;
+  std::error_code ec;
+  const auto status = fs::symlink_status(dir_, ec);
+  if (!fs::exists(status)) return;
+  if (!fs::is_directory(status))
+    throw ConfigError("--resume: " + dir_.string() + " is not a directory (it holds the units' checkpoints); remove it " +
+                      "to rerun every unit from the start, or rerun the whole study with --force");
   for (const auto& entry : fs::directory_iterator(dir_)) {
     if (entry.path().extension() != ".ckpt") continue;  // a stale "<unit>.ckpt.tmp" of a crash is ignored
     const std::string fix = "; the file is left as it is: delete " + entry.path().string() +
                             " to rerun its unit from the start, or rerun the whole study with --force";
     try {
       auto ck = agent::Checkpoint::read(entry.path().string());
+      const std::string unit = entry.path().stem().string();
+      if (ck.has("study/unit") && ck.getString("study/unit") != unit)
+        throw ConfigError("--resume: " + entry.path().string() + " holds the checkpoint of unit " +
+                          ck.getString("study/unit") + ", not of " + unit + " (was it copied or renamed?)" + fix);
       if (!config_.empty() && ck.has("study/config") && ck.getString("study/config") != config_)
         throw ConfigError("--resume: " + entry.path().string() + " was written under another config than " +
                           (run_dir / "config.toml").string() + " (was it edited?)" + fix);
-      saved_.emplace(entry.path().stem().string(), std::move(ck));
+      saved_.emplace(unit, std::move(ck));
     } catch (const agent::CheckpointError& e) {
       throw ConfigError(std::string("--resume: ") + e.what() + fix);
     }
@@ -173,20 +183,43 @@ void RunUnits::save(const std::string& unit, agent::Checkpoint ck, const UnitRow
   rows.save(ck);
   ck.putInt("study/done", done ? 1 : 0);
   ck.putString("study/config", config_);
+  ck.putString("study/unit", unit);  // a file copied over another unit's is refused on --resume
   ck.write((dir_ / (unit + ".ckpt")).string());
   countCheckpointForStopHook();
 }
 
 void RunUnits::remove(const fs::path& run_dir) { fs::remove_all(directory(run_dir)); }
 
-void checkUnitCheckpoints(const fs::path& run_dir) {
-  std::vector<fs::path> runs = {run_dir};
+void checkUnitCheckpoints(const fs::path& run_dir, const std::string& resolved_config) {
+  std::vector<std::pair<fs::path, std::string>> runs = {{run_dir, resolved_config}};
   for (const auto& sub : fs::directory_iterator(run_dir))
-    if (sub.is_directory() && fs::exists(sub.path() / "config.toml")) runs.push_back(sub.path());
-  for (const auto& run : runs) {
-    RunUnits check(run, true);
+    if (sub.is_directory() && fs::exists(sub.path() / "config.toml") && fs::exists(sub.path() / "manifest.json")) {
+      // A study of the didactic suite: it resumes with its own config.toml and manifest, checked here.
+      const fs::path config = sub.path() / "config.toml";
+      readRunManifest(sub.path());
+      std::string text;
+      try {
+        text = reports::readFile(config);
+      } catch (const std::runtime_error& e) {
+        throw ConfigError(std::string("--resume: ") + e.what());
+      }
+      const toml::table table = parseToml(text, config.string());
+      const toml::node* name = table.get("study");
+      if (!name || !name->is_string())
+        throw ConfigError("--resume: " + config.string() + ": the key `study` must be a string naming the study");
+      auto study = makeStudy(name->as_string()->get());
+      study->configure(table);
+      runs.emplace_back(sub.path(), study->resolvedConfig());
+    }
+  for (const auto& [run, config] : runs) {
+    RunUnits check(run, true, config);
     // The learners a finished unit left for later units (pointmass-transfer's pre-training).
-    if (!fs::is_directory(run / "checkpoints")) continue;
+    std::error_code ec;
+    const auto status = fs::symlink_status(run / "checkpoints", ec);
+    if (!fs::exists(status)) continue;
+    if (!fs::is_directory(status))
+      throw ConfigError("--resume: " + (run / "checkpoints").string() + " is not a directory; remove it and units/ " +
+                        "to rerun the study's units, or rerun the study with --force");
     for (const auto& e : fs::directory_iterator(run / "checkpoints"))
       if (e.path().extension() == ".ckpt") try {
           agent::Checkpoint::read(e.path().string());
@@ -230,6 +263,7 @@ std::int64_t savedTarget(const agent::Checkpoint& ck) {
 UnitRunner::UnitRunner(RunContext& ctx, std::string label, CsvSchema schema, std::string resolved_config,
                        std::vector<UnitSpec> units)
     : ctx_(ctx),
+      progress_label_(label),
       schema_(std::move(schema)),
       units_(std::move(units)),
       store_(ctx.dir, ctx.resume, std::move(resolved_config)),
@@ -246,6 +280,18 @@ UnitRunner::UnitRunner(RunContext& ctx, std::string label, CsvSchema schema, std
     if (!ck) continue;
     rows_[u].load(*ck);
     progress_.skip(u, isDone(u) ? units_[u].work : savedSteps(*ck));
+  }
+  if (!ctx.quiet && ctx.log) {  // the start line: the study, its units and the output directory
+    std::size_t done = 0;
+    std::string names;
+    for (std::size_t u = 0; u < units_.size(); ++u) {
+      done += isDone(u) ? 1 : 0;
+      if (u < 6) names += (u ? ", " : "") + units_[u].name;
+    }
+    if (units_.size() > 6) names += ", ...";
+    *ctx.log << progress_label_ << ": " << units_.size() << (units_.size() == 1 ? " unit" : " units") << " (" << names
+             << ")" << (done ? ", " + std::to_string(done) + " already done" : "") << ", up to " << ctx.jobs
+             << " at once, into " << ctx.dir.string() << "\n";
   }
 }
 

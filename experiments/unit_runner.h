@@ -13,6 +13,7 @@
 // of agent/checkpoint.h (magic, version, CRC-32, atomic write) with the sections
 //   study/done           1 once the unit has finished (the file then holds its rows only)
 //   study/config         the run's resolved config (a resume under another one is refused)
+//   study/unit           the unit's name (a file copied over another unit's is refused on resume)
 //   study/rows/<file>    the unit's rows of each CSV file so far, as CSV lines (no header)
 //   study/target         the last boundary trainInChunks reached (older files: study/eval_target or
 //                        study/pretrain_target); study/env_steps the Trainer's steps then
@@ -115,8 +116,10 @@ class RunUnits {
  public:
   // resume = false: a fresh run; the units/ of an earlier run in `run_dir` (--force) are removed.
   // resume = true: reads and checks every units/*.ckpt at once; a truncated or corrupt one, or one written
-  // under another resolved config than `config` (config.toml edited by hand), throws ConfigError naming
-  // the file (the file is left as it is). `config` is stored in every unit file (study/config).
+  // under another resolved config than `config` (config.toml edited by hand), or naming another unit
+  // (study/unit: a file copied over this unit's), throws ConfigError naming the file (the file is left as
+  // it is), and so does a units/ that is not a directory. `config` is stored in every unit file
+  // (study/config), the unit's name too (study/unit).
   RunUnits(const std::filesystem::path& run_dir, bool resume, std::string config = "");
   // The saved state of a unit, nullptr when there is none (the unit starts from scratch).
   const agent::Checkpoint* find(const std::string& unit) const;
@@ -135,9 +138,11 @@ class RunUnits {
 };
 
 // For --resume: reads every units/*.ckpt and checkpoints/*.ckpt of `run_dir` and of its sub-directories that
-// hold a run (the didactic suite's studies); throws ConfigError naming the first corrupt file. Changes
-// nothing on disk.
-void checkUnitCheckpoints(const std::filesystem::path& run_dir);
+// hold a run (the didactic suite's studies, with their manifests and configs); throws ConfigError naming the
+// first file that is corrupt, not a regular file, the checkpoint of another unit (study/unit), or written
+// under another resolved config than `resolved_config` (the sub-directories': their own config.toml's), and
+// for a units/ or checkpoints/ that is not a directory. Changes nothing on disk.
+void checkUnitCheckpoints(const std::filesystem::path& run_dir, const std::string& resolved_config);
 
 // --- the runner --------------------------------------------------------------------------------------
 
@@ -194,6 +199,7 @@ class UnitRunner {
  private:
   friend class Unit;
   RunContext& ctx_;
+  std::string progress_label_;
   CsvSchema schema_;
   std::vector<UnitSpec> units_;
   RunUnits store_;
