@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "reports/atomic_file.h"
+#include "tests/cli_test_util.h"
 #include "reports/csv.h"
 
 namespace fs = std::filesystem;
@@ -28,20 +29,11 @@ using skillspace::reports::readFile;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string output;  // stdout and stderr
-};
+using Result = skillspace::testing::CliResult;
 
 // `env` is prepended to the command line, e.g. "SKILLSPACE_STOP_AFTER_CHECKPOINTS=2".
 Result runSkillspace(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + (env.empty() ? "" : " ") + SKILLSPACE_BINARY + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return skillspace::testing::runCommandLine(env + (env.empty() ? "" : " ") + SKILLSPACE_BINARY + " " + args + " 2>&1");
 }
 
 fs::path tempDir(const std::string& name) {
