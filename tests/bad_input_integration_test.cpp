@@ -88,7 +88,9 @@ void expectRefused(const std::string& args, const std::string& needle, const fs:
   EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
   EXPECT_NE(r.output.find(needle), std::string::npos) << args << "\n" << r.output;
   EXPECT_NE(r.output.find("skillspace: error: "), std::string::npos) << args << "\n" << r.output;
-  if (!out.empty()) EXPECT_FALSE(fs::exists(fs::symlink_status(out))) << args << ": " << out << " was written";
+  if (!out.empty()) {
+    EXPECT_FALSE(fs::exists(fs::symlink_status(out))) << args << ": " << out << " was written";
+  }
   EXPECT_EQ(changes(before, snapshot(cwd)), "") << args << ": files changed in the working directory";
 }
 
