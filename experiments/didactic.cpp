@@ -181,6 +181,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
       finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
     });
     runner.writeCsvs();
+    if (!ctx.quiet) *ctx.log << name() << ": CSVs written; now summary.md and the figures\n";
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 

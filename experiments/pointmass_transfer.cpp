@@ -190,6 +190,7 @@ class PointMassTransfer final : public ConfiguredStudy<PointMassTransferConfig> 
         },
         transfers);
     runner.writeCsvs();
+    if (!ctx.quiet) *ctx.log << name() << ": CSVs written; now summary.md and the figures\n";
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
   }
 

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace skillspace::reports {
@@ -56,10 +57,18 @@ void Progress::print(bool final_line) {
     if (!final_line && done_ < total_ && now - last_draw_ < std::chrono::milliseconds(200)) return;
     last_draw_ = now;
   } else {
-    if (decile <= last_decile_) return;
-    last_decile_ = decile;
+    const bool first = !first_printed_ && done_ > 0 && elapsed >= kFirstLineSeconds;
+    if (decile <= last_decile_ && !first) return;
+    last_decile_ = std::max(last_decile_, decile);
   }
+  first_printed_ = true;
   const double eta = frac > 0 ? elapsed * (1 - frac) / frac : 0;
+  if (!warned_slow_ && done_ > 0 && elapsed >= kFirstLineSeconds && eta > kSlowWarningSeconds) {
+    warned_slow_ = true;
+    out_ << (tty_ ? "\r\033[K" : "") << label_ << ": warning: at the speed so far the rest takes " << formatDuration(eta)
+         << ", over a day: check the budget, or settings that make the physics stiff (a small mass, a large"
+         << " stiffness or force bound)\n";
+  }
   char buf[256];
   std::snprintf(buf, sizeof buf, "%s: %3d %% (%lld/%lld), elapsed %s, ETA %s", label_.c_str(), int(frac * 100),
                 (long long)done_, (long long)total_, formatDuration(elapsed).c_str(), formatDuration(eta).c_str());

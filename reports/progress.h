@@ -1,5 +1,7 @@
-// Progress with an ETA on stderr for long work: a redrawn line on a terminal, otherwise one line at
-// every 10 % (so logs stay short). Thread-safe: actors and the learner may both advance it.
+// Progress with an ETA on stderr for long work: a redrawn line on a terminal, otherwise a first line after
+// kFirstLineSeconds and one line at every 10 % (so logs stay short). When the ETA passes a day, one warning
+// line says so (a budget too large, or physics so stiff that a control step takes seconds). Thread-safe:
+// actors and the learner may both advance it.
 #pragma once
 
 #include <chrono>
@@ -21,12 +23,14 @@ class Progress {
   std::int64_t done() const;
   // "12.3 s", "4 min 05 s", "1 h 02 min".
   static std::string formatDuration(double seconds);
+  static constexpr double kFirstLineSeconds = 3.0;
+  static constexpr double kSlowWarningSeconds = 86400.0;
 
  private:
   void print(bool final_line);
   std::string label_;
   std::int64_t total_, done_ = 0;
-  bool quiet_, tty_, finished_ = false;
+  bool quiet_, tty_, finished_ = false, first_printed_ = false, warned_slow_ = false;
   int last_decile_ = 0;
   std::ostream& out_;
   std::chrono::steady_clock::time_point start_, last_draw_;
