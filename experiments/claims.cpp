@@ -69,24 +69,15 @@ Evidence judgeGoalsCovered(const fs::path& dir, const Claim& claim) {
 // duplicate-tasks: KL(t1‖t3) is the smallest of the three in every seed, and its median is at most
 // target × the median of min(KL(t1‖t2), KL(t1‖t4)).
 Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
-  const auto last = finalKlFromFirstTask(dir);
+  const DuplicateKl kl = duplicateKl(dir);
   Evidence e;
-  int smallest = 0, seeds = 0;
-  std::vector<double> k13, others;
-  for (const auto& [seed, kl] : last) {
-    if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
-    ++seeds;
-    const double k3 = kl.at(2), other = std::min(kl.at(1), kl.at(3));
-    smallest += k3 < other;
-    k13.push_back(k3);
-    others.push_back(other);
-    e.per_seed.push_back(other > 0 ? k3 / other : NAN);
-  }
+  for (std::size_t i = 0; i < kl.k13.size(); ++i) e.per_seed.push_back(kl.others[i] > 0 ? kl.k13[i] / kl.others[i] : NAN);
+  const int seeds = static_cast<int>(kl.k13.size());
   e.available = seeds > 0;
-  const double ratio = median(k13) / median(others);
-  e.reproduced = e.available && smallest == seeds && median(k13) <= claim.target * median(others);
+  const double ratio = median(kl.k13) / median(kl.others);
+  e.reproduced = e.available && kl.smallest == seeds && median(kl.k13) <= claim.target * median(kl.others);
   std::ostringstream text;
-  text << "smallest in " << smallest << " of " << seeds << " seeds; median ratio " << ratio;
+  text << "smallest in " << kl.smallest << " of " << seeds << " seeds; median ratio " << ratio;
   e.text = text.str();
   return e;
 }
@@ -94,15 +85,9 @@ Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
 // two-goal: regularized − unregularized inference error, paired by seed, is negative in at least a target
 // fraction of the seeds, with the paired 95 % CI below 0.
 Evidence judgeInferenceError(const fs::path& dir, const std::string& column) {
-  const auto reg = meanInferenceErrorPerSeed(dir, "regularized", column);
-  const auto unreg = meanInferenceErrorPerSeed(dir, "unregularized", column);
   Evidence e;
-  int lower = 0;
-  for (const auto& [seed, v] : reg)
-    if (unreg.count(seed)) {
-      e.per_seed.push_back(v - unreg.at(seed));
-      lower += e.per_seed.back() < 0;
-    }
+  e.per_seed = pairedInferenceErrorDifference(dir, column);
+  const int lower = static_cast<int>(std::count_if(e.per_seed.begin(), e.per_seed.end(), [](double d) { return d < 0; }));
   e.available = !e.per_seed.empty();
   const auto a = analysis::aggregate(e.per_seed);
   std::ostringstream text;
@@ -174,6 +159,26 @@ std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const fs::path
   std::map<std::string, std::map<int, double>> out;
   for (const auto& [seed, l] : last) out[seed] = l.second;
   return out;
+}
+
+DuplicateKl duplicateKl(const fs::path& dir) {
+  DuplicateKl out;
+  for (const auto& [seed, kl] : finalKlFromFirstTask(dir)) {
+    if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
+    out.k13.push_back(kl.at(2));
+    out.others.push_back(std::min(kl.at(1), kl.at(3)));
+    out.smallest += out.k13.back() < out.others.back();
+  }
+  return out;
+}
+
+std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const std::string& column) {
+  const auto reg = meanInferenceErrorPerSeed(dir, "regularized", column);
+  const auto unreg = meanInferenceErrorPerSeed(dir, "unregularized", column);
+  std::vector<double> d;
+  for (const auto& [seed, v] : reg)
+    if (unreg.count(seed)) d.push_back(v - unreg.at(seed));
+  return d;
 }
 
 std::map<std::string, double> meanInferenceErrorPerSeed(const fs::path& dir, const std::string& variant,

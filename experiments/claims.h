@@ -54,6 +54,16 @@ std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const std::fil
 std::map<std::string, double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
                                                         const std::string& column);
 
+// duplicate-tasks, over the seeds whose last report has all three: KL(t1‖t3), min(KL(t1‖t2), KL(t1‖t4)), and
+// in how many of them the first is the smaller.
+struct DuplicateKl {
+  std::vector<double> k13, others;
+  int smallest = 0;
+};
+DuplicateKl duplicateKl(const std::filesystem::path& dir);
+// two-goal: per seed run with both variants, regularized − unregularized mean `column`.
+std::vector<double> pairedInferenceErrorDifference(const std::filesystem::path& dir, const std::string& column);
+
 // The median (the mean of the middle two for an even count); NaN when empty.
 double median(std::vector<double> x);
 // "mean [low, high]" with `precision` decimals.

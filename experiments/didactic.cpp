@@ -430,15 +430,10 @@ class DuplicateTasks final : public Didactic {
          << per_seed.str() << " | " << a.n << " |\n";
     }
     // In how many seeds KL(t1‖t3) is the smallest of the three, and its median against the others'
-    int smallest = 0, seeds_n = 0;
-    std::vector<double> others;
-    for (const auto& [s, kl] : last) {
-      if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
-      ++seeds_n;
-      others.push_back(std::min(kl.at(1), kl.at(3)));
-      smallest += kl.at(2) < others.back();
-    }
-    md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << smallest << " of "
+    const DuplicateKl dk = duplicateKl(dir);
+    const std::vector<double>& others = dk.others;
+    const std::size_t seeds_n = dk.k13.size();
+    md << "| seeds where KL(t1‖t3) is the smallest of the three | embedding | every seed | " << dk.smallest << " of "
        << seeds_n << " | " << seeds_n << " |\n";
     if (!per_j[2].empty())
       md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
@@ -494,17 +489,12 @@ class TwoGoal final : public Didactic {
       }
       // paired by seed: regularized − unregularized
       if (per_seed.count("regularized") && per_seed.count("unregularized")) {
-        std::vector<double> d;
-        int lower = 0;
-        for (const auto& [s, e] : per_seed["regularized"])
-          if (per_seed["unregularized"].count(s)) {
-            d.push_back(e - per_seed["unregularized"][s]);
-            lower += d.back() < 0;
-          }
+        const std::vector<double> d = pairedInferenceErrorDifference(dir, column);
+        const auto lower = std::count_if(d.begin(), d.end(), [](double x) { return x < 0; });
         const auto a = analysis::aggregate(d);
         md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
-           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of "
-           << d.size() << " | " << a.n << " |\n";
+           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
+           << " | " << a.n << " |\n";
       }
     }
   }
