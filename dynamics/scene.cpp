@@ -334,21 +334,35 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
     return o;
   }
 
-  double calcReward(int t, const Eigen::VectorXd& o) const {
+  // d (block to goal: in the plane, 3-D for the table tasks) and h (block height above its rest height)
+  // with the task's lift threshold h_lift (rail-lift: the release height).
+  struct Measures {
+    double d, e, h, h_lift;
+  };
+  Measures measure(int t, const Eigen::VectorXd& o) const {
     const SceneTask& tk = tasks.at(t);
     const Eigen::Vector3d p = o.segment<3>(kObsBlockPosition), g = o.segment<3>(kObsGoal),
-                          e = o.segment<3>(kObsEndEffector);
-    const double reach = 0.1 * (1 - std::tanh(10 * (e - p).norm()));
+                          ee = o.segment<3>(kObsEndEffector);
     const bool three_d = tk.scene == "table-push" || tk.scene == "rail-push";
-    const double d = three_d ? (p - g).norm() : (p - g).head<2>().norm();
+    return {three_d ? (p - g).norm() : (p - g).head<2>().norm(), (ee - p).norm(), p[2] - rest_z,
+            tk.scene == "rail-lift" ? config.table_height : config.lift_height};
+  }
+
+  double calcReward(int t, const Eigen::VectorXd& o) const {
+    const SceneReward reward = tasks.at(t).reward;
+    const Measures m = measure(t, o);
+    const double reach = 0.1 * (1 - std::tanh(10 * m.e));
     const double rho = config.goal_radius;
-    if (tk.reward == SceneReward::kGoalShaped) return (d <= rho ? 1.0 : 0.0) + 0.5 * (1 - std::tanh(10 * d)) + reach;
-    if (tk.reward == SceneReward::kSparse) return d <= rho ? 1.0 : 0.0;
-    if (tk.reward == SceneReward::kRailPush) return (d <= rho ? 1.0 : 0.0) + 0.2 * (1 - std::tanh(10 * d));
-    // lift-shaped: h above the rest height, h_lift the threshold (rail-lift: the release height)
-    const double h_lift = tk.scene == "rail-lift" ? config.table_height : config.lift_height;
-    const double h = p[2] - rest_z;
-    return std::min(std::max(h / h_lift, 0.0), 1.0) + (h >= h_lift ? 1.0 : 0.0) + reach;
+    if (reward == SceneReward::kGoalShaped) return (m.d <= rho ? 1.0 : 0.0) + 0.5 * (1 - std::tanh(10 * m.d)) + reach;
+    if (reward == SceneReward::kSparse) return m.d <= rho ? 1.0 : 0.0;
+    if (reward == SceneReward::kRailPush) return (m.d <= rho ? 1.0 : 0.0) + 0.2 * (1 - std::tanh(10 * m.d));
+    return std::min(std::max(m.h / m.h_lift, 0.0), 1.0) + (m.h >= m.h_lift ? 1.0 : 0.0) + reach;
+  }
+
+  bool isSuccess(int t, const Eigen::VectorXd& o) const {
+    const Measures m = measure(t, o);
+    if (tasks.at(t).reward == SceneReward::kLiftShaped) return m.h >= m.h_lift;
+    return m.d <= config.goal_radius;
   }
 
   // The rail lets go once the block's bottom reaches the table top (an Instance-stage change).
@@ -385,6 +399,7 @@ const ManipulationContact& ManipulationScene::getContact() const { return *impl_
 const SimTK::Integrator& ManipulationScene::getIntegrator() const { return *impl_->integ; }
 Eigen::VectorXd ManipulationScene::observe() const { return impl_->observe(task()); }
 double ManipulationScene::calcReward(int t, const Eigen::VectorXd& o) const { return impl_->calcReward(t, o); }
+bool ManipulationScene::isSuccess(int t, const Eigen::VectorXd& o) const { return impl_->isSuccess(t, o); }
 bool ManipulationScene::isRailEngaged() const { return impl_->rail_engaged; }
 std::unique_ptr<Environment> ManipulationScene::clone() const {
   return std::make_unique<ManipulationScene>(impl_->config);

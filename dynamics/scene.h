@@ -152,6 +152,10 @@ class ManipulationScene final : public SimbodyEnvironment {
   const SimTK::Integrator& getIntegrator() const;  // step counts for benchmarks
   Eigen::VectorXd observe() const;
   double calcReward(int task, const Eigen::VectorXd& observation) const;
+  // The task is solved in this observation: the block inside the goal region (d ≤ ρ: spring-to-goal,
+  // wall-to-goal, push-to-goal, table-push and the transfer tasks) or lifted to h ≥ h_lift (lift; rail-lift:
+  // the release height). The studies judge an episode by its last observation.
+  bool isSuccess(int task, const Eigen::VectorXd& observation) const;
   SimTK::Transform getBlockTransform() const;
   SimTK::Vec3 getEndEffectorPosition() const;
   bool isRailEngaged() const;

@@ -47,6 +47,35 @@ TEST(SceneObservation, IndicesMatchTheDocumentedLayout) {
   EXPECT_EQ(kObsGoal + 3, kObsSize);
 }
 
+TEST(SceneSuccess, GoalTasksNeedTheBlockInsideTheGoalAndLiftTasksItsHeight) {
+  SceneConfig c;
+  c.task_set = "pretrain-l-wall";  // push-to-goal (goal-shaped), lift (lift-shaped)
+  ManipulationScene env(c);
+  const double rest = c.block_half;
+  const SimTK::Vec3 goal = env.getTask(0).goal;
+  Eigen::VectorXd o = env.resetTo(0, getFarPose(), SimTK::Transform(SimTK::Vec3(goal[0], goal[1], rest)));
+  const auto at = [&](const Eigen::Vector3d& p) {
+    Eigen::VectorXd x = o;
+    x.segment<3>(kObsBlockPosition) = p;
+    return x;
+  };
+  const Eigen::Vector3d g(goal[0], goal[1], rest);
+  EXPECT_TRUE(env.isSuccess(0, at(g + Eigen::Vector3d(0.99 * c.goal_radius, 0, 0))));
+  EXPECT_FALSE(env.isSuccess(0, at(g + Eigen::Vector3d(1.01 * c.goal_radius, 0, 0))));
+  // push-to-goal measures in the plane: a block above the goal is inside it
+  EXPECT_TRUE(env.isSuccess(0, at(g + Eigen::Vector3d(0, 0, 0.3))));
+  // success agrees with the reward's indicator (the 1[d ≤ ρ] term is the jump at ρ)
+  const double inside = env.calcReward(0, at(g + Eigen::Vector3d(0.999 * c.goal_radius, 0, 0)));
+  const double outside = env.calcReward(0, at(g + Eigen::Vector3d(1.001 * c.goal_radius, 0, 0)));
+  EXPECT_GT(inside - outside, 0.9);
+
+  o = env.resetTo(1, getFarPose(), SimTK::Transform(SimTK::Vec3(0.5, 0.0, rest)));
+  const Eigen::Vector3d floor(0.5, 0.0, rest);
+  EXPECT_FALSE(env.isSuccess(1, at(floor)));
+  EXPECT_FALSE(env.isSuccess(1, at(floor + Eigen::Vector3d(0, 0, 0.99 * c.lift_height))));
+  EXPECT_TRUE(env.isSuccess(1, at(floor + Eigen::Vector3d(0, 0, 1.01 * c.lift_height))));
+}
+
 TEST(SceneTaskSets, PreTrainingPairsAndTransferScenesHaveTheRightTaskCounts) {
   EXPECT_EQ(getTaskSetScenes("pretrain-spring-wall"), (std::vector<std::string>{"spring-to-goal", "wall-to-goal"}));
   EXPECT_EQ(getTaskSetScenes("pretrain-l-wall"), (std::vector<std::string>{"push-to-goal", "lift"}));
