@@ -132,14 +132,34 @@ Eigen::VectorXd calcPdTorques(const ManipulationScene& env, const std::array<dou
   return tau;
 }
 
+namespace {
+// Books one env.step into r: its reward into the sum, its observation as the last one, and whether it
+// ended the episode (the horizon, or a numerical failure: env.isFailed()).
+void recordStep(const ManipulationScene& env, const StepResult& step, ScriptResult* r) {
+  ++r->steps;
+  r->reward_sum += step.reward;
+  r->last_observation = step.observation;
+  r->truncated = step.truncated;
+  r->failed = env.isFailed();
+}
+
+// The arm's joint angles and the fingers' angles of an observation, as a PD target.
+std::array<double, kArmDofs> getJointAngles(const Eigen::VectorXd& o) {
+  std::array<double, kArmDofs> q{};
+  for (int j = 0; j < kArmJoints; ++j) q[j] = o[kObsArmQ + j];
+  for (int f = 0; f < kFingerJoints; ++f) q[kArmJoints + f] = o[kObsFingerQ + f];
+  return q;
+}
+}  // namespace
+
 ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>& script, const IkOptions& ik,
                        const PdGains& gains) {
   ScriptResult r;
   const double dt = env.getConfig().control_period;
   Eigen::VectorXd o = env.observe();
-  std::array<double, kArmDofs> q0{};
-  for (int j = 0; j < kArmJoints; ++j) q0[j] = o[kObsArmQ + j];
-  for (int f = 0; f < kFingerJoints; ++f) q0[kArmJoints + f] = o[kObsFingerQ + f];
+  std::array<double, kArmDofs> q0 = getJointAngles(o);
+  r.last_observation = o;
+  r.q_desired_end = q0;
   const double z0 = o[kObsBlockPosition + 2];
   const auto record = [&](const Eigen::VectorXd& obs) {
     r.block_path.push_back(obs.segment<3>(kObsBlockPosition));
@@ -161,15 +181,13 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
       std::array<double, kArmDofs> ud{};
       for (int j = 0; j < kArmJoints; ++j) ud[j] = (sol.q[j] - q0[j]) / dt;
       q0 = sol.q;
+      r.q_desired_end = sol.q, r.finger_torque_end = seg.finger_torque;
       const StepResult step = env.step(calcPdTorques(env, sol.q, ud, seg.finger_torque, gains));
-      ++r.steps;
+      recordStep(env, step, &r);
       record(step.observation);
       const Eigen::Vector3d e = step.observation.segment<3>(kObsEndEffector);
       r.max_tracking_error = std::max(r.max_tracking_error, (e - Eigen::Vector3d(p_star[0], p_star[1], p_star[2])).norm());
-      if (step.truncated) {  // the horizon or a numerical failure
-        r.truncated = true;
-        break;
-      }
+      if (step.truncated) break;  // the horizon or a numerical failure
     }
     if (r.truncated) break;
     p0 = seg.p_GE;
@@ -213,40 +231,55 @@ std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double h
   const Eigen::VectorXd o = env.observe();
   const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
   const double lift = env.getConfig().lift_height + 0.05;
-  return {
+  std::vector<ScriptSegment> script = {
       {b + Vec3(0, 0, 0.15), 1.5, -0.3},        // above the block, fingers open
       {b + Vec3(0, 0, 0.0), 1.5, -0.3},         // descend around it
       {b + Vec3(0, 0, 0.0), 1.0, 0.8},          // close
       {b + Vec3(0, 0, lift), 2.0, 0.8},         // lift
-      {b + Vec3(0, 0, lift), hold_s, 0.8},      // hold
   };
+  if (hold_s > 0) script.push_back({b + Vec3(0, 0, lift), hold_s, 0.8});  // hold
+  return script;
 }
 
-std::vector<ScriptSegment> makeSpringWallScript(const ManipulationScene& env, double string_lead, double hold_s) {
+double calcAnchorPullAtGoal(const ManipulationScene& env, int task) {
+  const SceneConfig& c = env.getConfig();
+  const SceneTask& t = env.getTask(task);
+  Vec3 d = t.goal - t.anchor;
+  d[2] = 0;
+  const double l = d.norm();
+  double pull = 0;
+  if (t.spring) pull += c.spring_stiffness * l;                                     // F = k |g − a|
+  if (t.string) pull += c.string_stiffness * std::max(0.0, l - c.string_length);  // F = k_s (|g − a| − L)⁺
+  return pull;
+}
+
+std::vector<ScriptSegment> makeCarryScript(const ManipulationScene& env, double lead_per_newton, double hold_s) {
   const SceneConfig& c = env.getConfig();
   const SceneTask& task = env.getTask(env.task());
   const Eigen::VectorXd o = env.observe();
   const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
   const Vec3 g(o[kObsGoal], o[kObsGoal + 1], o[kObsGoal + 2]);
-  // Aim string_lead beyond the goal, away from the anchor: the PD lags behind the string's pull.
+  // Aim lead = lead_per_newton · F beyond the goal, away from the anchor: the PD lags behind the pull.
   Vec3 away = g - task.anchor;
   away[2] = 0;
-  const Vec3 aim = g + string_lead * away / away.norm();
-  double top = 0;  // the highest obstacle
+  const double lead = lead_per_newton * calcAnchorPullAtGoal(env, env.task());
+  const Vec3 aim = away.norm() > 1e-9 ? g + lead * away / away.norm() : g;
+  double top = 0;  // the highest obstacle (the floor without one)
   for (int i : task.boxes) {
     const StaticBox& box = env.getBoxes()[i];
     top = std::max(top, box.X_GC.p()[2] + box.half[2]);
   }
-  const double carry_z = top + c.block_half + 0.04;  // the block's bottom 4 cm above the wall
-  return {
+  const double carry_z = top + c.block_half + 0.04;  // the block's bottom 4 cm above the obstacle
+  std::vector<ScriptSegment> script = {
       {b + Vec3(0, 0, 0.15), 1.5, -0.3},                   // above the block, fingers open
       {b, 1.5, -0.3},                                      // descend around it
       {b, 1.0, 0.8},                                       // close
       {Vec3(b[0], b[1], carry_z), 1.5, 0.8},               // lift
-      {Vec3(aim[0], aim[1], carry_z), 2.5, 0.8},           // carry over the wall
+      {Vec3(aim[0], aim[1], carry_z), 2.5, 0.8},           // carry (over the wall)
       {Vec3(aim[0], aim[1], g[2] + 0.003), 1.5, 0.8},      // lower to just above the floor
-      {Vec3(aim[0], aim[1], g[2] + 0.003), hold_s, 0.8},   // hold against the string
   };
+  if (hold_s > 0) script.push_back({Vec3(aim[0], aim[1], g[2] + 0.003), hold_s, 0.8});  // hold against the pull
+  return script;
 }
 
 std::vector<ScriptSegment> makeRailPushScript(const ManipulationScene& env, double approach_finger_torque) {
@@ -284,7 +317,12 @@ void appendScriptResult(const ScriptResult& r, ScriptResult* total) {
   total->final_block_rise = r.final_block_rise;
   total->steps += r.steps;
   total->truncated = r.truncated;
+  total->failed = r.failed;
   total->pushes += r.pushes;
+  total->reward_sum += r.reward_sum;
+  total->last_observation = r.last_observation;
+  total->q_desired_end = r.q_desired_end;
+  total->finger_torque_end = r.finger_torque_end;
 }
 
 // Pushes toward target until distance(result of the last push) ≤ accept, at most max_pushes times.
@@ -318,8 +356,7 @@ ScriptResult runScriptedRailPush(ManipulationScene& env, double approach_finger_
   // stiffness of 0.5 N m/rad on top (first-order decay K/c = 5 s⁻¹, stable at 20 Hz: 1 − K Δt/c = 0.75).
   const double dt = env.getConfig().control_period, c5 = env.getConfig().arm.damping[5], k5 = 0.5;
   const Eigen::VectorXd o = env.observe();
-  std::array<double, kArmDofs> q0{}, qd{}, ud{};
-  for (int j = 0; j < kArmJoints; ++j) q0[j] = o[kObsArmQ + j];
+  std::array<double, kArmDofs> q0 = getJointAngles(o), qd{}, ud{};
   const int n = static_cast<int>(std::lround(1.5 / dt)), hold = static_cast<int>(std::lround(1.0 / dt));
   ScriptResult total;
   for (int k = 1; k <= n + hold && !total.truncated; ++k) {
@@ -330,9 +367,8 @@ ScriptResult runScriptedRailPush(ManipulationScene& env, double approach_finger_
     Eigen::VectorXd tau = calcPdTorques(env, qd, ud, -0.3, gains);
     const double lim = env.getConfig().arm.torque_limits[5];
     tau[5] = std::clamp(tau[5] + c5 * ud[5] + k5 * (qd[5] - env.observe()[kObsArmQ + 5]), -lim, lim);
-    const StepResult r = env.step(tau);
-    ++total.steps;
-    total.truncated = r.truncated;
+    recordStep(env, env.step(tau), &total);
+    total.q_desired_end = qd, total.finger_torque_end = -0.3;
   }
   if (!total.truncated)
     appendScriptResult(runScript(env, makeRailPushScript(env, approach_finger_torque), ik, gains), &total);
@@ -359,6 +395,43 @@ ScriptResult runScriptedLWallPush(ManipulationScene& env, double entry_deg, cons
   }
   if (!total.truncated) appendScriptResult(runScriptedPush(env, 5, ik, gains), &total);
   return total;
+}
+
+}  // namespace skillspace::dynamics
+
+namespace skillspace::dynamics {
+
+ScriptedEpisode runScriptedEpisode(ManipulationScene& env, int task, Rng& rng) {
+  const int task_count = env.spec().task_count;
+  if (task < 0 || task >= task_count)
+    throw std::invalid_argument("runScriptedEpisode: task " + std::to_string(task) + " is outside [0, " +
+                                std::to_string(task_count) + ") of task set \"" + env.getConfig().task_set + "\"");
+  env.reset(task, rng);
+  const std::string& scene = env.getTask(task).scene;
+  ScriptResult r;
+  if (scene == "push-to-goal" || scene == "table-push") {
+    r = runScriptedPush(env);
+  } else if (scene == "l-wall") {
+    r = runScriptedLWallPush(env);
+  } else if (scene == "lift" || scene == "rail-lift") {
+    r = runScript(env, makeLiftScript(env, 0.0));
+  } else if (scene == "rail-push") {
+    r = runScriptedRailPush(env);
+  } else if (scene == "spring-to-goal" || scene == "wall-to-goal" || scene == "spring-wall") {
+    r = runScript(env, makeCarryScript(env, 0.025, 0.0));
+  } else {
+    throw std::logic_error("runScriptedEpisode: no scripted solver for scene \"" + scene + "\"");
+  }
+  // Hold the last commanded pose until the horizon: τ = τ_g + M [K_p (q_d − q) − K_d q̇], same finger torque.
+  if (r.last_observation.size() == 0) r.last_observation = env.observe();
+  const std::array<double, kArmDofs> zero{};
+  while (!r.truncated) recordStep(env, env.step(calcPdTorques(env, r.q_desired_end, zero, r.finger_torque_end)), &r);
+  ScriptedEpisode episode;
+  episode.episode_return = r.reward_sum;
+  episode.steps = r.steps;
+  episode.truncated_early = r.failed;
+  episode.success = env.isSuccess(task, r.last_observation);
+  return episode;
 }
 
 }  // namespace skillspace::dynamics

@@ -116,7 +116,7 @@ TEST(ScriptedSpringWall, CarriesTheBlockOverTheWallAndHoldsItInTheGoalRegion) {
   ManipulationScene env(makeConfig("spring-wall"));
   const auto& c = env.getConfig();
   env.resetTo(0, getHomePose(), SimTK::Transform(env.getTask(0).start));
-  const ScriptResult r = runScript(env, makeSpringWallScript(env));
+  const ScriptResult r = runScript(env, makeCarryScript(env));
   EXPECT_FALSE(r.truncated);
   EXPECT_EQ(env.counters().simulation_errors, 0);
   EXPECT_GT(r.max_block_rise, 0.08);  // over the wall (8 cm high)
@@ -147,6 +147,80 @@ TEST(ScriptedLift, RaisesTheBlockAboveTheLiftThresholdAndTheGraspSlipsLessThan5m
   std::printf("grasp slip over 2 s: %.3f mm; block rise %.3f m\n", 1e3 * slip, hold.final_block_rise + r.final_block_rise);
   EXPECT_LT(slip, 0.005);
   EXPECT_GE(env.observe()[kObsBlockPosition + 2] - c.block_half, c.lift_height);
+}
+
+}  // namespace
+}  // namespace skillspace::dynamics
+
+namespace skillspace::dynamics {
+namespace {
+
+// runScriptedEpisode's return against an independent replay: the same reset (a fresh scene, the same
+// seed), the same lift script, then the hold, with the rewards summed here from env.step. Horizon 150:
+// the lift script's 120 steps and 30 steps of holding; horizon 60: the script cut by the horizon.
+TEST(ScriptedEpisode, ReturnIsTheSumOfTheStepRewardsOverTheHorizon) {
+  for (int horizon : {150, 60}) {
+    SceneConfig c;
+    c.task_set = "lift";
+    c.horizon = horizon;
+    ManipulationScene env(c), replay(c);
+    Rng rng(7), rng_replay(7);
+    const ScriptedEpisode e = runScriptedEpisode(env, 0, rng);
+
+    replay.reset(0, rng_replay);
+    const std::vector<ScriptSegment> script = makeLiftScript(replay, 0.0);
+    double expected = 0;
+    int steps = 0;
+    StepResult last;
+    Eigen::VectorXd o = replay.observe();
+    std::array<double, kArmDofs> q_prev{};
+    for (int j = 0; j < kArmJoints; ++j) q_prev[j] = o[kObsArmQ + j];
+    SimTK::Vec3 p0 = replay.getEndEffectorPosition();
+    double finger = 0;
+    for (const ScriptSegment& seg : script) {  // runScript's line, smoothstep and IK, stepped here
+      const int n = static_cast<int>(std::lround(seg.duration / c.control_period));
+      for (int k = 1; k <= n && !last.truncated; ++k) {
+        const double t = static_cast<double>(k) / n;
+        const IkResult sol = solveEndEffectorIk(replay, p0 + t * t * (3 - 2 * t) * (seg.p_GE - p0), q_prev);
+        std::array<double, kArmDofs> ud{};
+        for (int j = 0; j < kArmJoints; ++j) ud[j] = (sol.q[j] - q_prev[j]) / c.control_period;
+        q_prev = sol.q, finger = seg.finger_torque;
+        last = replay.step(calcPdTorques(replay, sol.q, ud, finger));
+        expected += last.reward, ++steps;
+      }
+      p0 = seg.p_GE;
+    }
+    while (!last.truncated) {  // hold
+      last = replay.step(calcPdTorques(replay, q_prev, {}, finger));
+      expected += last.reward, ++steps;
+    }
+    EXPECT_EQ(steps, horizon);
+    EXPECT_EQ(e.steps, horizon);
+    EXPECT_FALSE(e.truncated_early);
+    EXPECT_NEAR(e.episode_return, expected, 1e-9 * std::max(1.0, std::abs(expected))) << "horizon " << horizon;
+    EXPECT_EQ(e.success, replay.isSuccess(0, last.observation));
+    // Lifted by 0.15 m after 120 steps and held: a success; cut at 60 steps (mid-descent): not one.
+    EXPECT_EQ(e.success, horizon == 150) << "horizon " << horizon;
+    // The lift-shaped reward's range, r ∈ [0, 2.1] per step.
+    EXPECT_GT(e.episode_return, 0.0);
+    EXPECT_LE(e.episode_return, 2.1 * horizon);
+  }
+}
+
+TEST(ScriptedEpisode, RejectsATaskOutsideTheTaskSetNamingIt) {
+  SceneConfig c;
+  c.task_set = "pretrain-rail-push";  // T = 2
+  ManipulationScene env(c);
+  Rng rng(1);
+  for (int task : {-1, 2}) {
+    try {
+      runScriptedEpisode(env, task, rng);
+      ADD_FAILURE() << "task " << task << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("task " + std::to_string(task)), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("pretrain-rail-push"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
