@@ -170,12 +170,16 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
   Vec3 p0 = env.getEndEffectorPosition();
   for (const ScriptSegment& seg : script) {
     const int n = std::max(1, static_cast<int>(std::lround(seg.duration / dt)));
+    const Vec3 b_start = env.getBlockTransform().p();
+    Vec3 p1 = seg.p_GE;
     for (int k = 1; k <= n; ++k) {
+      if (seg.target == SegmentTarget::kBlockAtStart) p1 = b_start + seg.p_GE;
+      if (seg.target == SegmentTarget::kFollowBlock) p1 = env.getBlockTransform().p() + seg.p_GE;
       // Straight end-effector line with a smoothstep profile: p*(τ) = p0 + s(τ)(p1 − p0), s = 3τ² − 2τ³;
       // q_d = IK(p*) warm-started at the previous q_d, q̇_d = (q_d − q_d,prev)/Δt.
       const double t = static_cast<double>(k) / n;
       const double s = t * t * (3 - 2 * t);
-      const Vec3 p_star = p0 + s * (seg.p_GE - p0);
+      const Vec3 p_star = p0 + s * (p1 - p0);
       const IkResult sol = solveEndEffectorIk(env, p_star, q0, ik);
       r.max_ik_error = std::max(r.max_ik_error, sol.position_error);
       std::array<double, kArmDofs> ud{};
@@ -190,7 +194,7 @@ ScriptResult runScript(ManipulationScene& env, const std::vector<ScriptSegment>&
       if (step.truncated) break;  // the horizon or a numerical failure
     }
     if (r.truncated) break;
-    p0 = seg.p_GE;
+    p0 = p1;
   }
   o = env.observe();
   const Eigen::Vector3d b = o.segment<3>(kObsBlockPosition), g = o.segment<3>(kObsGoal);
@@ -222,22 +226,21 @@ std::vector<ScriptSegment> makePushScript(const ManipulationScene& env, const Ve
   return {
       {behind + Vec3(0, 0, 0.12), 1.5, 0.5},            // above, behind the block, fingers closed
       {Vec3(behind[0], behind[1], z_work), 1.0, 0.5},   // lower
-      {g - d * contact + Vec3(0, 0, z_work - g[2]), std::max(1.0, 20.0 * dist), 0.5},  // push (~5 cm/s)
+      {g - d * contact + Vec3(0, 0, z_work - g[2]), std::max(1.0, 10.0 * dist), 0.5},  // push (~10 cm/s)
       {g - d * (contact + 0.03) + Vec3(0, 0, z_work - g[2] + 0.1), 1.0, 0.5},         // retreat
   };
 }
 
 std::vector<ScriptSegment> makeLiftScript(const ManipulationScene& env, double hold_s) {
-  const Eigen::VectorXd o = env.observe();
-  const Vec3 b(o[kObsBlockPosition], o[kObsBlockPosition + 1], o[kObsBlockPosition + 2]);
   const double lift = env.getConfig().lift_height + 0.05;
+  // Offsets from the block's centre (SegmentTarget): follow it while approaching, then from where it is.
   std::vector<ScriptSegment> script = {
-      {b + Vec3(0, 0, 0.15), 1.5, -0.3},        // above the block, fingers open
-      {b + Vec3(0, 0, 0.0), 1.5, -0.3},         // descend around it
-      {b + Vec3(0, 0, 0.0), 1.0, 0.8},          // close
-      {b + Vec3(0, 0, lift), 2.0, 0.8},         // lift
+      {Vec3(0, 0, 0.15), 1.5, -0.3, SegmentTarget::kFollowBlock},   // above the block, fingers open
+      {Vec3(0, 0, 0.0), 1.5, -0.3, SegmentTarget::kFollowBlock},    // descend around it
+      {Vec3(0, 0, 0.0), 1.0, 0.8, SegmentTarget::kBlockAtStart},    // close
+      {Vec3(0, 0, lift), 2.0, 0.8, SegmentTarget::kBlockAtStart},   // lift
   };
-  if (hold_s > 0) script.push_back({b + Vec3(0, 0, lift), hold_s, 0.8});  // hold
+  if (hold_s > 0) script.push_back({Vec3(0, 0, 0.0), hold_s, 0.8, SegmentTarget::kBlockAtStart});  // hold
   return script;
 }
 
@@ -270,11 +273,12 @@ std::vector<ScriptSegment> makeCarryScript(const ManipulationScene& env, double 
     top = std::max(top, box.X_GC.p()[2] + box.half[2]);
   }
   const double carry_z = top + c.block_half + 0.04;  // the block's bottom 4 cm above the obstacle
+  // Approach and grasp relative to the block (SegmentTarget): a block resting on the floor may creep.
   std::vector<ScriptSegment> script = {
-      {b + Vec3(0, 0, 0.15), 1.5, -0.3},                   // above the block, fingers open
-      {b, 1.5, -0.3},                                      // descend around it
-      {b, 1.0, 0.8},                                       // close
-      {Vec3(b[0], b[1], carry_z), 1.5, 0.8},               // lift
+      {Vec3(0, 0, 0.15), 1.5, -0.3, SegmentTarget::kFollowBlock},         // above the block, fingers open
+      {Vec3(0, 0, 0), 1.5, -0.3, SegmentTarget::kFollowBlock},            // descend around it
+      {Vec3(0, 0, 0), 1.0, 0.8, SegmentTarget::kBlockAtStart},            // close
+      {Vec3(0, 0, carry_z - b[2]), 1.5, 0.8, SegmentTarget::kBlockAtStart},  // lift
       {Vec3(aim[0], aim[1], carry_z), 2.5, 0.8},           // carry (over the wall)
       {Vec3(aim[0], aim[1], g[2] + 0.003), 1.5, 0.8},      // lower to just above the floor
   };
@@ -411,13 +415,11 @@ ScriptedEpisode runScriptedEpisode(ManipulationScene& env, int task, Rng& rng) {
   ScriptResult r;
   if (scene == "push-to-goal" || scene == "table-push") {
     r = runScriptedPush(env);
-  } else if (scene == "l-wall") {
-    r = runScriptedLWallPush(env);
   } else if (scene == "lift" || scene == "rail-lift") {
     r = runScript(env, makeLiftScript(env, 0.0));
   } else if (scene == "rail-push") {
     r = runScriptedRailPush(env);
-  } else if (scene == "spring-to-goal" || scene == "wall-to-goal" || scene == "spring-wall") {
+  } else if (scene == "spring-to-goal" || scene == "wall-to-goal" || scene == "spring-wall" || scene == "l-wall") {
     r = runScript(env, makeCarryScript(env, 0.025, 0.0));
   } else {
     throw std::logic_error("runScriptedEpisode: no scripted solver for scene \"" + scene + "\"");

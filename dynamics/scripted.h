@@ -56,12 +56,17 @@ Eigen::VectorXd calcPdTorques(const ManipulationScene& env, const std::array<dou
                               const std::array<double, kArmDofs>& u_desired, double finger_torque,
                               const PdGains& gains = {});
 
-// One segment of a script: move the end effector to p_GE in `duration` seconds along a straight line
+// One segment of a script: move the end effector to p1 in `duration` seconds along a straight line
 // (smoothstep profile, IK at every control step), applying finger_torque to the fingers.
+// The segment's end point p1 is p_GE in ground (kGround), or p_GE as an offset from the block's centre b:
+// b at every control step (kFollowBlock: approaching a block that may move, e.g. one that creeps on the
+// floor) or b when the segment begins (kBlockAtStart: closing on it or lifting it from where it is).
+enum class SegmentTarget { kGround, kFollowBlock, kBlockAtStart };
 struct ScriptSegment {
   SimTK::Vec3 p_GE;
   double duration = 1.0;      // s
   double finger_torque = 0;   // N m
+  SegmentTarget target = SegmentTarget::kGround;
 };
 
 struct ScriptResult {

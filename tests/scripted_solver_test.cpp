@@ -179,16 +179,20 @@ TEST(ScriptedEpisode, ReturnIsTheSumOfTheStepRewardsOverTheHorizon) {
     double finger = 0;
     for (const ScriptSegment& seg : script) {  // runScript's line, smoothstep and IK, stepped here
       const int n = static_cast<int>(std::lround(seg.duration / c.control_period));
+      const SimTK::Vec3 b_start = replay.getBlockTransform().p();
+      SimTK::Vec3 p1 = seg.p_GE;
       for (int k = 1; k <= n && !last.truncated; ++k) {
+        if (seg.target != SegmentTarget::kGround)  // an offset from the block: now, or at the segment's start
+          p1 = seg.p_GE + (seg.target == SegmentTarget::kFollowBlock ? replay.getBlockTransform().p() : b_start);
         const double t = static_cast<double>(k) / n;
-        const IkResult sol = solveEndEffectorIk(replay, p0 + t * t * (3 - 2 * t) * (seg.p_GE - p0), q_prev);
+        const IkResult sol = solveEndEffectorIk(replay, p0 + t * t * (3 - 2 * t) * (p1 - p0), q_prev);
         std::array<double, kArmDofs> ud{};
         for (int j = 0; j < kArmJoints; ++j) ud[j] = (sol.q[j] - q_prev[j]) / c.control_period;
         q_prev = sol.q, finger = seg.finger_torque;
         last = replay.step(calcPdTorques(replay, sol.q, ud, finger));
         expected += last.reward, ++steps;
       }
-      p0 = seg.p_GE;
+      p0 = p1;
     }
     while (!last.truncated) {  // hold
       last = replay.step(calcPdTorques(replay, q_prev, {}, finger));
