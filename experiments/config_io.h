@@ -8,7 +8,8 @@
 //     v.field("mode", mode, {"a", "b"});                    // string with allowed choices
 //     v.field("goals", goals, -10.0, 10.0);                 // std::vector<double|int>, element range
 //     v.section("retrace", retrace);                        // a nested struct with its own visit
-//   }
+//     v.overlay("learner_gaussian", learner, gaussian);     // std::optional<S>: [key] holds only the keys
+//   }                                                       //   that differ from the (earlier) base section
 //   void validate() const;  // cross-field checks: throws std::invalid_argument naming the key
 //
 // The same `visit` drives reading (TomlReader: type and range checks, unknown keys rejected) and
@@ -16,6 +17,7 @@
 #pragma once
 
 #include <initializer_list>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -104,6 +106,20 @@ class TomlReader {
     callValidate(sub, path, 0);
   }
 
+  // An optional section that starts from `base` (read earlier in the same visit): absent → sub is empty;
+  // present → sub = base with the table's keys applied, then validated. Written back in full, so the
+  // resolved config reads back to the same value.
+  template <class S>
+  void overlay(const char* key, const S& base, std::optional<S>& sub) {
+    if (!table_.get(key)) {
+      seen_.insert(key);  // listed among the known keys of a message
+      sub.reset();
+      return;
+    }
+    sub = base;
+    section(key, *sub);
+  }
+
   // Rejects keys that no field or section claimed.
   void finish() const;
 
@@ -149,6 +165,10 @@ class TomlWriter {
     TomlWriter writer;
     sub.visit(writer);
     sections_.emplace_back(key, std::move(writer));
+  }
+  template <class S>
+  void overlay(const char* key, const S&, std::optional<S>& sub) {
+    if (sub) section(key, *sub);
   }
   std::string text(const std::string& prefix = "") const;
   static std::string number(double x);

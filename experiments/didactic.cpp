@@ -32,8 +32,26 @@ void DidacticConfig::validate() const {
   for (const auto& v : variants) agent::checkLearnerFits(learnerFor(v), shape, "learner", "env.horizon");
 }
 
+namespace {
+std::size_t variantIndex(DidacticVariant variant) {
+  for (std::size_t i = 0; i < std::size(DidacticVariantNames); ++i)
+    if (DidacticVariantNames[i].value == variant) return i;
+  throw std::logic_error("variantIndex: a variant outside DidacticVariantNames");
+}
+}  // namespace
+
+const char* DidacticConfig::variantLearnerKey(DidacticVariant variant) {
+  static const auto keys = [] {
+    std::array<std::string, std::size(DidacticVariantNames)> k;
+    for (std::size_t i = 0; i < k.size(); ++i) k[i] = std::string("learner_") + DidacticVariantNames[i].name;
+    return k;
+  }();
+  return keys[variantIndex(variant)].c_str();
+}
+
 agent::LearnerConfig DidacticConfig::learnerFor(DidacticVariant variant) const {
-  agent::LearnerConfig c = learner;
+  const auto& own = variant_learner[variantIndex(variant)];
+  agent::LearnerConfig c = own ? *own : learner;
   switch (variant) {
     case DidacticVariant::kBernoulli: c.embedding.family = agent::Family::kBernoulli; break;
     case DidacticVariant::kGaussian: c.embedding.family = agent::Family::kGaussian; break;

@@ -10,7 +10,10 @@
 // the inference error. CSV columns: reports/README.md.
 #pragma once
 
+#include <array>
+#include <iterator>
 #include <memory>
+#include <optional>
 
 #include "agent/learner_config.h"
 #include "dynamics/point_mass.h"
@@ -41,6 +44,10 @@ struct DidacticConfig {
   double skill_kl_threshold = 0.5;      // analysis/embedding_kl.h: tasks with symmetric KL below are one skill
   dynamics::PointMassConfig env;
   agent::LearnerConfig learner;
+  // [learner_<variant>] (optional): the keys in which that variant's learner differs from [learner], for
+  // the settings one family needs and the other does not (multigoal: the α2 schedule, RESULTS.md). Indexed
+  // by the variant's place in DidacticVariantNames.
+  std::array<std::optional<agent::LearnerConfig>, std::size(DidacticVariantNames)> variant_learner;
 
   template <class V>
   void visit(V& v) {
@@ -56,7 +63,11 @@ struct DidacticConfig {
     v.field("skill_kl_threshold", skill_kl_threshold, 0.0, 1e9);
     v.section("env", env);
     v.section("learner", learner);
+    for (std::size_t i = 0; i < variant_learner.size(); ++i)
+      v.overlay(variantLearnerKey(DidacticVariantNames[i].value), learner, variant_learner[i]);
   }
+  // "learner_<variant>": the key of a variant's learner overrides.
+  static const char* variantLearnerKey(DidacticVariant variant);
   void validate() const;
   // The learner config of one variant.
   agent::LearnerConfig learnerFor(DidacticVariant variant) const;

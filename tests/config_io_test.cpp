@@ -4,6 +4,7 @@
 
 #include "dynamics/point_mass.h"
 #include "experiments/config_io.h"
+#include "experiments/didactic.h"
 #include "experiments/pointmass_random.h"
 
 using namespace skillspace::experiments;
@@ -136,4 +137,63 @@ TEST(ConfigIo, AnUnknownPresetIsAnErrorListingThePresets) {
     EXPECT_NE(m.find("point-mass"), std::string::npos) << m;
   }
   EXPECT_THROW(parseToml("preset = 3\n", "cfg.toml"), ConfigError);
+}
+
+namespace {
+// A config with an overlay: `[env_b]` starts from `[env]` and lists only what differs.
+struct OverlayConfig {
+  skillspace::dynamics::PointMassConfig env;
+  std::optional<skillspace::dynamics::PointMassConfig> env_b;
+  template <class V>
+  void visit(V& v) {
+    v.section("env", env);
+    v.overlay("env_b", env, env_b);
+  }
+};
+}  // namespace
+
+TEST(ConfigIo, AnOverlayStartsFromItsBaseAndReadsBackFromTheResolvedText) {
+  OverlayConfig absent;
+  readConfig(parseToml("[env]\nmass = 0.3\n", "test.toml"), absent);
+  EXPECT_FALSE(absent.env_b.has_value());
+  EXPECT_EQ(writeConfig(absent).find("env_b"), std::string::npos);
+
+  OverlayConfig c;
+  readConfig(parseToml("[env]\nmass = 0.3\nhorizon = 50\n[env_b]\nhorizon = 70\n", "test.toml"), c);
+  ASSERT_TRUE(c.env_b.has_value());
+  EXPECT_EQ(c.env_b->mass, 0.3);  // from [env]
+  EXPECT_EQ(c.env_b->horizon, 70);
+  EXPECT_EQ(c.env.horizon, 50);
+  const std::string text = writeConfig(c);
+  OverlayConfig back;
+  readConfig(parseToml(text, "resolved"), back);
+  EXPECT_EQ(writeConfig(back), text);
+  ASSERT_TRUE(back.env_b.has_value());
+  EXPECT_EQ(back.env_b->horizon, 70);
+
+  OverlayConfig bad;
+  try {
+    readConfig(parseToml("[env_b]\nhorizon = 0\n", "test.toml"), bad);
+    ADD_FAILURE() << "an out-of-range overlay key was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("env_b.horizon"), std::string::npos) << e.what();
+  }
+  try {
+    readConfig(parseToml("[env_c]\nhorizon = 10\n", "test.toml"), bad);
+    ADD_FAILURE() << "an unknown section was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("env_b"), std::string::npos) << "the known keys list the overlay: " << e.what();
+  }
+}
+
+TEST(ConfigIo, ADidacticVariantsLearnerOverridesReachThatVariantOnly) {
+  DidacticConfig c;
+  readConfig(parseToml("[learner]\nalpha2 = 0.3\nprior_kl = 5.0\n[learner_gaussian]\nalpha2 = 0.1\n", "test.toml"), c);
+  const auto g = c.learnerFor(DidacticVariant::kGaussian), b = c.learnerFor(DidacticVariant::kBernoulli);
+  EXPECT_EQ(g.alpha2, 0.1);
+  EXPECT_EQ(g.prior_kl, 5.0);  // the rest of [learner]
+  EXPECT_EQ(g.embedding.family, skillspace::agent::Family::kGaussian);
+  EXPECT_EQ(b.alpha2, 0.3);
+  EXPECT_EQ(b.embedding.family, skillspace::agent::Family::kBernoulli);
+  EXPECT_STREQ(DidacticConfig::variantLearnerKey(DidacticVariant::kUnregularized), "learner_unregularized");
 }
