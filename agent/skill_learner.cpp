@@ -664,30 +664,48 @@ typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::inferenceMean(cons
   return p.col(0);
 }
 
+// 2 m n k per product: y = W x over the layers
 template <typename Scalar>
-double SkillLearnerT<Scalar>::flopsOf(const Mlp<Scalar>& net, int columns, bool backward, bool input_grad) const {
+double SkillLearnerT<Scalar>::forwardFlops(const Mlp<Scalar>& net, int columns) {
+  const auto& sz = net.layerSizes();
+  double f = 0;
+  for (std::size_t l = 0; l + 1 < sz.size(); ++l) f += 2.0 * sz[l] * sz[l + 1] * columns;
+  return f;
+}
+
+// ∂L/∂W_l = δ_l h_lᵀ on every layer (kParams, kParamsAndInput); W_lᵀ δ_l on the layers above the input, and
+// on the input layer too when ∂L/∂x is wanted (kInput, kParamsAndInput)
+template <typename Scalar>
+double SkillLearnerT<Scalar>::backwardFlops(const Mlp<Scalar>& net, int columns, Backprop what) {
   const auto& sz = net.layerSizes();
   double f = 0;
   for (std::size_t l = 0; l + 1 < sz.size(); ++l) {
     const double mm = 2.0 * sz[l] * sz[l + 1] * columns;
-    if (!backward) f += mm;
-    else f += mm /* dW */ * 1.0 + ((l > 0 || input_grad) ? mm : 0.0) /* dX */;
+    if (what != Backprop::kInput) f += mm;                   // dW
+    if (l > 0 || what != Backprop::kParams) f += mm;         // dX
   }
   return f;
 }
 
 template <typename Scalar>
-double SkillLearnerT<Scalar>::updateFlops(int BN) const {
+UpdateFlops SkillLearnerT<Scalar>::updateFlops(int BN) const {
   const int M = config_.retrace.action_samples;
-  double f = 0;
-  // policy: at (s, z), at (s_next, z), the actor's forward + backward
-  f += 3 * flopsOf(policy_, BN, false, false) + flopsOf(policy_, BN, true, dz_ > 0);
-  // target critic over (M+1) BN; critic forward + backward (params); actor's critic forward + input backward
-  f += flopsOf(critic_target_, (M + 1) * BN, false, false);
-  f += 2 * flopsOf(critic_, BN, false, false) + flopsOf(critic_, BN, true, false);
-  for (std::size_t l = 0; l + 1 < critic_.layerSizes().size(); ++l)
-    f += 2.0 * critic_.layerSizes()[l] * critic_.layerSizes()[l + 1] * BN;  // ∂Q/∂x only
-  if (dz_ > 0) f += flopsOf(inference_, BN, false, false) + flopsOf(inference_, BN, true, false);
+  UpdateFlops f;
+  // critic part: q_ψ forward (kept for its backward), p_φ forward, π_θ at (s, z) and (s', z), Q' over (M+1) BN,
+  // Q_ω forward and backward into ω
+  if (dz_ > 0) f.critic += forwardFlops(inference_, BN) + forwardFlops(embedding_, T_);
+  f.critic += forwardFlops(policy_, 2 * BN) + forwardFlops(critic_target_, (M + 1) * BN);
+  f.critic += forwardFlops(critic_, BN) + backwardFlops(critic_, BN, Backprop::kParams);
+  // actor part: p_φ forward; per actor pass π_θ forward, Q_ω forward, ∂Q/∂x, π_θ backward; p_φ backward
+  const auto pass = [&](Backprop policy_mode) {
+    return forwardFlops(policy_, BN) + forwardFlops(critic_, BN) + backwardFlops(critic_, BN, Backprop::kInput) +
+           backwardFlops(policy_, BN, policy_mode);
+  };
+  if (dz_ > 0 && config_.actor_z == ActorZ::kReplay) f.actor += pass(Backprop::kParams) + pass(Backprop::kInput);
+  else f.actor += pass(dz_ > 0 ? Backprop::kParamsAndInput : Backprop::kParams);
+  if (dz_ > 0) f.actor += forwardFlops(embedding_, T_) + backwardFlops(embedding_, T_, Backprop::kParams);
+  // inference part: q_ψ backward into ψ
+  if (dz_ > 0) f.inference += backwardFlops(inference_, BN, Backprop::kParams);
   return f;
 }
 

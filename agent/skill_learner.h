@@ -64,6 +64,16 @@ struct UpdateNoise {
   Matrix eps_z;     // d_z × BN: z = g_φ(t, ε_z) (Gaussian ε or logistic noise)
 };
 
+// The matrix-product FLOPs of one update by part (2 m n k per product; agent/README.md "Performance"): the
+// parts of learner_bench (critic = computeTargetsAndCriticGradient, actor, inference). Element-wise work
+// (activations, heads, distributions, Adam) is not counted.
+struct UpdateFlops {
+  double critic = 0;
+  double actor = 0;
+  double inference = 0;
+  double total() const { return critic + actor + inference; }
+};
+
 // All state a checkpoint needs, by reference (networks, optimizers, RNG, counters).
 template <typename Scalar>
 struct LearnerStateRefs {
@@ -153,8 +163,8 @@ class SkillLearnerT {
   std::int64_t updates() const { return updates_; }
   std::int64_t skippedUpdates() const { return skipped_; }
 
-  // The matmul FLOPs of one full update at a batch's shape (the benchmark).
-  double updateFlops(int columns) const;
+  // The matrix-product FLOPs of one full update at a batch of `columns` = B·N columns, by part (the benchmark).
+  UpdateFlops updateFlops(int columns) const;
 
   // Policy head helpers shared with the actor: raw output [m; l] → mean = c + h tanh(m), log σ = clamp(l).
   const Vector& actionCenter() const { return center_; }
@@ -168,7 +178,8 @@ class SkillLearnerT {
   void headToDistribution(const Eigen::Ref<const Matrix>& raw, Matrix& mean, Matrix& log_std) const;
   void latentFromBatch(const ReplayBatch& batch, Matrix& cond) const;
   void embeddingForward(Matrix& params_per_task) const;  // on a mutable copy: const queries
-  double flopsOf(const Mlp<Scalar>& net, int columns, bool backward, bool input_grad) const;
+  static double forwardFlops(const Mlp<Scalar>& net, int columns);
+  static double backwardFlops(const Mlp<Scalar>& net, int columns, Backprop what);
   double actorPass(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, const Matrix& cond, Backprop policy_mode);
 
   dynamics::EnvSpec spec_;
