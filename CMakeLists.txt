@@ -16,6 +16,8 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(SKILLSPACE_NATIVE "Compile with -march=native (off: a portable binary)" ON)
 option(SKILLSPACE_BUILD_TESTS "Build the GoogleTest suites" ON)
+set(SKILLSPACE_LIBXSMM AUTO CACHE STRING "libxsmm's JIT GEMM kernels for the float networks (agent/mlp.cpp): AUTO (if found), ON, OFF (Eigen)")
+set_property(CACHE SKILLSPACE_LIBXSMM PROPERTY STRINGS AUTO ON OFF)
 set(SKILLSPACE_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined or thread (empty: none)")
 
 include(GNUInstallDirs)
@@ -28,6 +30,22 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# libxsmm (Debian libxsmm-dev, static libraries): optional, Eigen is the fallback. libxsmmnoblas stands in for
+# the BLAS that libxsmm would call for shapes it does not JIT; agent/mlp.cpp never asks it for those.
+set(SKILLSPACE_LIBXSMM_LIBRARIES "")
+if(NOT SKILLSPACE_LIBXSMM STREQUAL "OFF")
+  find_path(LIBXSMM_INCLUDE_DIR libxsmm.h)
+  find_library(LIBXSMM_LIBRARY NAMES libxsmm.a xsmm)
+  find_library(LIBXSMM_NOBLAS_LIBRARY NAMES libxsmmnoblas.a xsmmnoblas)
+  if(LIBXSMM_INCLUDE_DIR AND LIBXSMM_LIBRARY AND LIBXSMM_NOBLAS_LIBRARY)
+    set(SKILLSPACE_LIBXSMM_LIBRARIES ${LIBXSMM_LIBRARY} ${LIBXSMM_NOBLAS_LIBRARY} ${CMAKE_DL_LIBS} rt)
+    message(STATUS "libxsmm: ${LIBXSMM_LIBRARY} (the float networks use its GEMM kernels)")
+  elseif(SKILLSPACE_LIBXSMM STREQUAL "ON")
+    message(FATAL_ERROR "SKILLSPACE_LIBXSMM=ON but libxsmm was not found (scripts/install-deps.sh installs libxsmm-dev)")
+  else()
+    message(STATUS "libxsmm: not found, the networks use Eigen's GEMM")
+  endif()
+endif()
 
 add_compile_definitions(EIGEN_STACK_ALLOCATION_LIMIT=1048576)  # GEMM panels on the stack up to 1 MB (agent/mlp.cpp)
 # -Wno-maybe-uninitialized: GCC 12 reports spurious ones inside Eigen's AVX-512 reductions.
@@ -81,7 +99,12 @@ skillspace_module(skillspace_reports reports nlohmann_json::nlohmann_json)
 skillspace_module(skillspace_dynamics dynamics skillspace_reports
   Eigen3::Eigen ${Simbody_LIBRARIES} NLopt::nlopt)
 target_include_directories(skillspace_dynamics SYSTEM PUBLIC $<BUILD_INTERFACE:${Simbody_INCLUDE_DIR}>)
-skillspace_module(skillspace_agent agent skillspace_dynamics Eigen3::Eigen NLopt::nlopt Threads::Threads)
+skillspace_module(skillspace_agent agent skillspace_dynamics Eigen3::Eigen NLopt::nlopt Threads::Threads
+  ${SKILLSPACE_LIBXSMM_LIBRARIES})
+if(SKILLSPACE_LIBXSMM_LIBRARIES)
+  target_compile_definitions(skillspace_agent PRIVATE SKILLSPACE_HAVE_LIBXSMM=1)
+  target_include_directories(skillspace_agent SYSTEM PRIVATE ${LIBXSMM_INCLUDE_DIR})
+endif()
 skillspace_module(skillspace_analysis analysis skillspace_agent)
 skillspace_module(skillspace_experiments experiments
   skillspace_agent skillspace_dynamics skillspace_analysis skillspace_reports

@@ -10,34 +10,46 @@
 
 #include "dynamics/core.h"
 
+#if SKILLSPACE_HAVE_LIBXSMM
+#include <libxsmm.h>
+#endif
+
+// GCC 12 warns about the deliberately undefined source operand of the AVX-512 min/max/convert intrinsics that
+// Eigen's packet functions (Pointwise below) expand to: a known false positive.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+
 namespace skillspace::agent {
 namespace {
+
+using Index = Eigen::Index;
 
 // Eigen's GEMM packs panels of op(A) (kc × mc) and op(B) (kc × nc) into buffers that live on the stack up
 // to EIGEN_STACK_ALLOCATION_LIMIT (128 KB) and on the heap above it. Splitting the product into tiles whose
 // panels stay below that keeps forward/backward allocation-free at any layer width and batch size.
 // The budget follows the limit (¾ of it; 96 KB at Eigen's default 128 KB), so raising the limit project-wide
 // (CMakeLists.txt) gives larger tiles, i.e. fewer and more efficient GEMM calls.
-constexpr Eigen::Index kPanelBudgetBytes = Eigen::Index(EIGEN_STACK_ALLOCATION_LIMIT) / 4 * 3;
-constexpr Eigen::Index kMaxDepthTile = 256;
+constexpr Index kPanelBudgetBytes = Index(EIGEN_STACK_ALLOCATION_LIMIT) / 4 * 3;
+constexpr Index kMaxDepthTile = 256;
 
 // C = op(A) op(B) (or C += ... when accumulate), op = transpose when kTransA / kTransB.
 template <bool kTransA, bool kTransB, typename CMat, typename AMat, typename BMat>
 void tiledProduct(CMat&& c, const AMat& a, const BMat& b, bool accumulate) {
   using Scalar = typename std::decay_t<CMat>::Scalar;
-  const Eigen::Index m = c.rows(), n = c.cols();
-  const Eigen::Index k = kTransA ? a.rows() : a.cols();
-  const Eigen::Index kb = std::min(k, kMaxDepthTile);
-  const Eigen::Index budget = kPanelBudgetBytes / Eigen::Index(sizeof(Scalar)) / std::max<Eigen::Index>(kb, 1);
-  const Eigen::Index tile = std::max<Eigen::Index>(16, budget - budget % 16);
+  const Index m = c.rows(), n = c.cols();
+  const Index k = kTransA ? a.rows() : a.cols();
+  const Index kb = std::min(k, kMaxDepthTile);
+  const Index budget = kPanelBudgetBytes / Index(sizeof(Scalar)) / std::max<Index>(kb, 1);
+  const Index tile = std::max<Index>(16, budget - budget % 16);
   if (!accumulate) c.setZero();
   if (m == 0 || n == 0 || k == 0) return;
-  for (Eigen::Index j = 0; j < n; j += tile) {
-    const Eigen::Index nj = std::min(tile, n - j);
-    for (Eigen::Index i = 0; i < m; i += tile) {
-      const Eigen::Index mi = std::min(tile, m - i);
-      for (Eigen::Index p = 0; p < k; p += kb) {
-        const Eigen::Index kp = std::min(kb, k - p);
+  for (Index j = 0; j < n; j += tile) {
+    const Index nj = std::min(tile, n - j);
+    for (Index i = 0; i < m; i += tile) {
+      const Index mi = std::min(tile, m - i);
+      for (Index p = 0; p < k; p += kb) {
+        const Index kp = std::min(kb, k - p);
         auto c_tile = c.block(i, j, mi, nj);
         if constexpr (kTransA && kTransB) {
           c_tile.noalias() += a.block(p, i, kp, mi).transpose() * b.block(j, p, nj, kp).transpose();
@@ -53,6 +65,137 @@ void tiledProduct(CMat&& c, const AMat& a, const BMat& b, bool accumulate) {
   }
 }
 
+// The three products of a dense layer on contiguous column-major buffers (leading dimension = rows):
+//   nn: C (m×n) = A (m×k) B (k×n)          forward W h; ∂L/∂x = Wᵀ δ with A = the transposed copy of W
+//   nt: C (m×n) += A (m×k) B (n×k)ᵀ        ∂L/∂W += δ hᵀ
+//   tn: C (m×n) = A (k×m)ᵀ B (k×n)         ∂L/∂x = Wᵀ δ (Eigen only)
+// With libxsmm (SKILLSPACE_HAVE_LIBXSMM, float): its JIT kernels for nn and nt (≈ 1.5× Eigen's GEMM on these
+// shapes, agent/README.md "Performance"), and a kernel's result for a column does not depend on the batch
+// size. libxsmm has no JIT kernel with a transposed A, so ∂L/∂x runs nn on a transposed copy of W. Eigen is the
+// fallback: double (the gradient checks), a build without libxsmm, a shape libxsmm does not generate.
+template <typename Scalar>
+struct Gemm {
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Map = Eigen::Map<Matrix>;
+  using ConstMap = Eigen::Map<const Matrix>;
+  static constexpr bool kTransposedCopy = false;
+  static void nn(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k, bool accumulate) {
+    tiledProduct<false, false>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, k, n), accumulate);
+  }
+  static void nt(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k) {
+    tiledProduct<false, true>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, n, k), true);
+  }
+  static void tn(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k) {
+    tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
+  }
+};
+
+#if SKILLSPACE_HAVE_LIBXSMM
+template <>
+struct Gemm<float> {
+  using Matrix = Eigen::MatrixXf;
+  using Map = Eigen::Map<Matrix>;
+  using ConstMap = Eigen::Map<const Matrix>;
+  static constexpr bool kTransposedCopy = true;
+  static libxsmm_smmfunction kernel(Index m, Index n, Index k, bool trans_b, bool accumulate) {
+    const libxsmm_blasint mm = libxsmm_blasint(m), nn = libxsmm_blasint(n), kk = libxsmm_blasint(k);
+    const libxsmm_blasint lda = mm, ldb = trans_b ? nn : kk, ldc = mm;
+    const float alpha = 1, beta = accumulate ? 1.0f : 0.0f;
+    const int flags = trans_b ? LIBXSMM_GEMM_FLAG_TRANS_B : LIBXSMM_GEMM_FLAG_NONE;
+    return libxsmm_smmdispatch(mm, nn, kk, &lda, &ldb, &ldc, &alpha, &beta, &flags, nullptr);
+  }
+  static void nn(const float* a, const float* b, float* c, Index m, Index n, Index k, bool accumulate) {
+    if (m == 0 || n == 0) return;
+    if (k == 0) {
+      if (!accumulate) Map(c, m, n).setZero();
+      return;
+    }
+    if (const auto f = kernel(m, n, k, false, accumulate)) f(a, b, c);
+    else tiledProduct<false, false>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, k, n), accumulate);
+  }
+  static void nt(const float* a, const float* b, float* c, Index m, Index n, Index k) {
+    if (m == 0 || n == 0 || k == 0) return;
+    if (const auto f = kernel(m, n, k, true, true)) f(a, b, c);
+    else tiledProduct<false, true>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, n, k), true);
+  }
+  static void tn(const float* a, const float* b, float* c, Index m, Index n, Index k) {
+    tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
+  }
+};
+#endif
+
+// The element-wise passes after a layer's product, one column at a time with Eigen's packet functions (the
+// tail of a column through a zero-padded packet, so every element gets the vectorized exp):
+//   biasElu:  c = elu(c + b)  (hidden layers; kElu false: c = c + b, the output layer)
+//   eluGrad:  g = g ⊙ elu'(z), elu'(z) = min(a, 0) + 1 from the output a = elu(z); and, if grad_b is given,
+//             grad_b += Σ_columns g (the next lower layer's bias gradient, in the same pass)
+// NaN propagates through both (max/min propagate NaN), so a non-finite update is still detected.
+template <typename Scalar>
+struct Pointwise {
+  using P = typename Eigen::internal::packet_traits<Scalar>::type;
+  static constexpr int kWidth = Eigen::internal::unpacket_traits<P>::size;
+  static P elu(const P& z) {
+    using namespace Eigen::internal;
+    const P zero = pset1<P>(Scalar(0));
+    return padd(pmax<Eigen::PropagateNaN>(z, zero), psub(pexp(pmin<Eigen::PropagateNaN>(z, zero)), pset1<P>(Scalar(1))));
+  }
+  static P eluDerivative(const P& a) {
+    using namespace Eigen::internal;
+    return padd(pmin<Eigen::PropagateNaN>(a, pset1<P>(Scalar(0))), pset1<P>(Scalar(1)));
+  }
+  // c (rows × cols, column stride ldc) = elu(c + b) or c + b; b may be null (no bias)
+  template <bool kElu>
+  static void biasElu(Scalar* c, Index ldc, const Scalar* b, Index rows, Index cols) {
+    using namespace Eigen::internal;
+    alignas(64) Scalar tc[kWidth], tb[kWidth];
+    const Index full = rows - rows % kWidth;
+    for (Index j = 0; j < cols; ++j) {
+      Scalar* col = c + j * ldc;
+      for (Index i = 0; i < full; i += kWidth) {
+        P z = ploadu<P>(col + i);
+        if (b) z = padd(z, ploadu<P>(b + i));
+        pstoreu(col + i, kElu ? elu(z) : z);
+      }
+      if (full == rows) continue;
+      for (int t = 0; t < kWidth; ++t) {
+        tc[t] = full + t < rows ? col[full + t] : Scalar(0);
+        tb[t] = b && full + t < rows ? b[full + t] : Scalar(0);
+      }
+      const P z = padd(pload<P>(tc), pload<P>(tb));
+      pstore(tc, kElu ? elu(z) : z);
+      for (Index i = full; i < rows; ++i) col[i] = tc[i - full];
+    }
+  }
+  // g (rows × cols, stride ldg) ⊙= elu'(a) (a: stride lda); grad_b += row sums of the result (if not null)
+  static void eluGrad(Scalar* g, Index ldg, const Scalar* a, Index lda, Index rows, Index cols, Scalar* grad_b) {
+    using namespace Eigen::internal;
+    alignas(64) Scalar tg[kWidth], ta[kWidth], tsum[kWidth];
+    const Index full = rows - rows % kWidth;
+    for (Index j = 0; j < cols; ++j) {
+      Scalar* gc = g + j * ldg;
+      const Scalar* ac = a + j * lda;
+      for (Index i = 0; i < full; i += kWidth) {
+        const P d = pmul(ploadu<P>(gc + i), eluDerivative(ploadu<P>(ac + i)));
+        pstoreu(gc + i, d);
+        if (grad_b) pstoreu(grad_b + i, padd(ploadu<P>(grad_b + i), d));
+      }
+      if (full == rows) continue;
+      for (int t = 0; t < kWidth; ++t) {
+        tg[t] = full + t < rows ? gc[full + t] : Scalar(0);
+        ta[t] = full + t < rows ? ac[full + t] : Scalar(0);
+        tsum[t] = grad_b && full + t < rows ? grad_b[full + t] : Scalar(0);
+      }
+      const P d = pmul(pload<P>(tg), eluDerivative(pload<P>(ta)));
+      pstore(tg, d);
+      pstore(tsum, padd(pload<P>(tsum), d));
+      for (Index i = full; i < rows; ++i) {
+        gc[i] = tg[i - full];
+        if (grad_b) grad_b[i] = tsum[i - full];
+      }
+    }
+  }
+};
+
 }  // namespace
 
 template <typename Scalar>
@@ -60,20 +203,17 @@ void Elu<Scalar>::forward(const Eigen::Ref<const Matrix>& z, Eigen::Ref<Matrix> 
   // a = z if z > 0 else exp(z) − 1, written as max(z, 0) + (exp(min(z, 0)) − 1): the same values (exp(0) − 1 = 0
   // exactly; NaN propagates), but vectorized. Eigen 3.4's select() is coefficient-wise and would call the scalar
   // libm expf per element (with its slow underflow path for very negative z): over half of an update.
-  using Array = Eigen::Array<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  using Max = Eigen::internal::scalar_max_op<Scalar, Scalar, Eigen::PropagateNaN>;
-  using Min = Eigen::internal::scalar_min_op<Scalar, Scalar, Eigen::PropagateNaN>;
-  const auto zero = Array::Zero(z.rows(), z.cols());
-  a.array() = z.array().binaryExpr(zero, Max()) + (z.array().binaryExpr(zero, Min()).exp() - Scalar(1));
+  if (a.data() != z.data()) a = z;
+  Pointwise<Scalar>::template biasElu<true>(a.data(), a.outerStride(), nullptr, a.rows(), a.cols());
 }
 
 template <typename Scalar>
 void Elu<Scalar>::backward(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& grad_a,
                            Eigen::Ref<Matrix> grad_z) {
   // ∂L/∂z = ∂L/∂a ⊙ (1 if a > 0 else a + 1) = ∂L/∂a ⊙ (min(a, 0) + 1): the same values, vectorized (see forward)
-  using Array = Eigen::Array<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  using Min = Eigen::internal::scalar_min_op<Scalar, Scalar, Eigen::PropagateNaN>;
-  grad_z.array() = grad_a.array() * (a.array().binaryExpr(Array::Zero(a.rows(), a.cols()), Min()) + Scalar(1));
+  if (grad_z.data() != grad_a.data()) grad_z = grad_a;
+  Pointwise<Scalar>::eluGrad(grad_z.data(), grad_z.outerStride(), a.data(), a.outerStride(), a.rows(), a.cols(),
+                             nullptr);
 }
 
 template <typename Scalar>
@@ -96,6 +236,12 @@ Mlp<Scalar>::Mlp(int input_size, const std::vector<int>& hidden_sizes, int outpu
   }
   params_ = Vector::Zero(count);
   grads_ = Vector::Zero(count);
+  Eigen::Index largest = 0;
+  for (int l = 0; l < layerCount(); ++l) largest = std::max(largest, Eigen::Index(sizes_[l]) * sizes_[l + 1]);
+  if (Gemm<Scalar>::kTransposedCopy) weights_t_.resize(largest);
+#if SKILLSPACE_HAVE_LIBXSMM
+  libxsmm_init();  // its first call allocates its registry: here, not in a forward
+#endif
   reserve(max_batch);
 }
 
@@ -138,16 +284,30 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::forward(const Eigen::Ref<const
   SKILLSPACE_CHECK(input.rows() == inputSize(), "Mlp: input rows != inputSize()");
   const Eigen::Index n = input.cols();
   if (n > max_batch_) reserve(static_cast<int>(n));
-  batch_ = static_cast<int>(n);
   activations_[0].leftCols(n) = input;
+  return forwardBuffered(static_cast<int>(n));
+}
+
+template <typename Scalar>
+typename Mlp<Scalar>::MatrixMap Mlp<Scalar>::inputBuffer(int n) {
+  SKILLSPACE_CHECK(layerCount() > 0 && n >= 0, "Mlp: inputBuffer on an empty network or a negative batch");
+  if (n > max_batch_) reserve(n);
+  return MatrixMap(activations_[0].data(), inputSize(), n);
+}
+
+template <typename Scalar>
+typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::forwardBuffered(int n) {
+  SKILLSPACE_CHECK(layerCount() > 0 && n >= 0 && n <= max_batch_, "Mlp: forward batch above maxBatch()");
+  batch_ = n;
   for (int l = 0; l < layerCount(); ++l) {
-    auto h_in = activations_[l].leftCols(n);
-    auto h_out = activations_[l + 1].leftCols(n);
-    // h_{l+1} = W_l h_l + b_l  (b_l broadcast first, the product accumulated onto it: one pass less)
-    h_out.colwise() = bias(l);
-    tiledProduct<false, false>(h_out, weights(l), h_in, true);
-    // h_{l+1} = elu(h_{l+1}) on the hidden layers
-    if (l + 1 < layerCount()) Elu<Scalar>::forward(h_out, h_out);
+    const Eigen::Index in = sizes_[l], out = sizes_[l + 1];
+    Scalar* h_out = activations_[l + 1].data();
+    // h_{l+1} = elu(W_l h_l + b_l) on the hidden layers, W_l h_l + b_l on the output layer: one product, then
+    // one pass for the bias and the activation
+    Gemm<Scalar>::nn(params_.data() + offset_[l], activations_[l].data(), h_out, out, n, in, false);
+    const Scalar* b = params_.data() + offset_[l] + out * in;
+    if (l + 1 < layerCount()) Pointwise<Scalar>::template biasElu<true>(h_out, out, b, out, n);
+    else Pointwise<Scalar>::template biasElu<false>(h_out, out, b, out, n);
   }
   return ConstMatrixMap(activations_.back().data(), outputSize(), n);
 }
@@ -162,27 +322,33 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::backward(const Eigen::Ref<cons
   const bool param_grads = what != Backprop::kInput;
   const bool input_grad = what != Backprop::kParams;
   const int last = layerCount() - 1;
-  // δ_{L−1} = ∂L/∂y (the output layer is linear)
+  // δ_{L−1} = ∂L/∂y (the output layer is linear); ∂L/∂b_{L−1} += Σ_batch δ_{L−1}
   deltas_[last].leftCols(n) = grad_output;
+  if (param_grads) {
+    const Eigen::Index w_size = Eigen::Index(sizes_[last + 1]) * sizes_[last];
+    VectorMap(grads_.data() + offset_[last] + w_size, sizes_[last + 1]).noalias() +=
+        deltas_[last].leftCols(n).rowwise().sum();
+  }
   for (int l = last; l >= 0; --l) {
-    auto delta = deltas_[l].leftCols(n);
-    auto h_in = activations_[l].leftCols(n);
-    if (param_grads) {
-      const Eigen::Index w_size = Eigen::Index(sizes_[l + 1]) * sizes_[l];
-      MatrixMap grad_w(grads_.data() + offset_[l], sizes_[l + 1], sizes_[l]);
-      VectorMap grad_b(grads_.data() + offset_[l] + w_size, sizes_[l + 1]);
-      // ∂L/∂W_l += δ_l h_lᵀ,  ∂L/∂b_l += Σ_batch δ_l
-      tiledProduct<false, true>(grad_w, delta, h_in, true);
-      grad_b.noalias() += delta.rowwise().sum();
+    const Eigen::Index in = sizes_[l], out = sizes_[l + 1];
+    const Scalar* delta = deltas_[l].data();
+    const Scalar* w = params_.data() + offset_[l];
+    // ∂L/∂W_l += δ_l h_lᵀ  (∂L/∂b_l was added when δ_l was formed)
+    if (param_grads) Gemm<Scalar>::nt(delta, activations_[l].data(), grads_.data() + offset_[l], out, in, n);
+    if (l == 0 && !input_grad) break;
+    // δ_{l−1} = (W_lᵀ δ_l) ⊙ elu'(h_l) with ∂L/∂b_{l−1} += Σ_batch δ_{l−1} in the same pass; ∂L/∂x = W_0ᵀ δ_0
+    Scalar* target = l > 0 ? deltas_[l - 1].data() : grad_input_.data();
+    if constexpr (Gemm<Scalar>::kTransposedCopy) {
+      Scalar* wt = weights_t_.data();
+      MatrixMap(wt, in, out).noalias() = ConstMatrixMap(w, out, in).transpose();
+      Gemm<Scalar>::nn(wt, delta, target, in, n, out, false);
+    } else {
+      Gemm<Scalar>::tn(w, delta, target, in, n, out);
     }
     if (l > 0) {
-      auto delta_prev = deltas_[l - 1].leftCols(n);
-      // δ_{l−1} = (W_lᵀ δ_l) ⊙ elu'(h_l)
-      tiledProduct<true, false>(delta_prev, weights(l), delta, false);
-      Elu<Scalar>::backward(h_in, delta_prev, delta_prev);
-    } else if (input_grad) {
-      // ∂L/∂x = W_0ᵀ δ_0
-      tiledProduct<true, false>(grad_input_.leftCols(n), weights(0), delta, false);
+      const Eigen::Index b_prev = offset_[l - 1] + Eigen::Index(sizes_[l]) * sizes_[l - 1];
+      Pointwise<Scalar>::eluGrad(target, in, activations_[l].data(), in, in, n,
+                                 param_grads ? grads_.data() + b_prev : nullptr);
     }
   }
   return ConstMatrixMap(grad_input_.data(), inputSize(), input_grad ? n : 0);

@@ -71,6 +71,10 @@ class Mlp {
   // y = f(x) for x of inputSize() rows and n ≤ maxBatch() columns; the map views an internal buffer that
   // stays valid until the next forward().
   ConstMatrixMap forward(const Eigen::Ref<const Matrix>& input);
+  // The same without the input copy: write the input into inputBuffer(n) (inputSize() × n, grows the buffers
+  // if n > maxBatch()), then forwardBuffered(n).
+  MatrixMap inputBuffer(int n);
+  ConstMatrixMap forwardBuffered(int n);
 
   // Backpropagate ∂L/∂y (outputSize() × n, n = the last forward's batch). Parameter gradients are ADDED
   // to grads() (call zeroGrad() first); the returned ∂L/∂x (inputSize() × n) views an internal buffer.
@@ -110,6 +114,7 @@ class Mlp {
   std::vector<Matrix> activations_;  // activations_[0] = x, activations_[l+1] = output of layer l
   std::vector<Matrix> deltas_;       // deltas_[l] = ∂L/∂(pre-activation of layer l)
   Matrix grad_input_;
+  Vector weights_t_;                 // W_lᵀ for the ∂L/∂x products of the libxsmm path (mlp.cpp, Gemm)
   int max_batch_ = 0;
   int batch_ = 0;
 };
