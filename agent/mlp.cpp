@@ -68,7 +68,7 @@ void tiledProduct(CMat&& c, const AMat& a, const BMat& b, bool accumulate) {
 // The three products of a dense layer on contiguous column-major buffers (leading dimension = rows):
 //   nn: C (m×n) = A (m×k) B (k×n)          forward W h; ∂L/∂x = Wᵀ δ with A = the transposed copy of W
 //   nt: C (m×n) += A (m×k) B (n×k)ᵀ        ∂L/∂W += δ hᵀ
-//   tn: C (m×n) = A (k×m)ᵀ B (k×n)         ∂L/∂x = Wᵀ δ (Eigen only)
+//   tn: C (m×n) = A (k×m)ᵀ B (k×n)         ∂L/∂x = Wᵀ δ
 // With libxsmm (SKILLSPACE_HAVE_LIBXSMM, float): its JIT kernels for nn and nt (≈ 1.5× Eigen's GEMM on these
 // shapes, agent/README.md "Performance"), and a kernel's result for a column does not depend on the batch
 // size. libxsmm has no JIT kernel with a transposed A, so ∂L/∂x runs nn on a transposed copy of W. Eigen is the
@@ -78,14 +78,13 @@ struct Gemm {
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   using Map = Eigen::Map<Matrix>;
   using ConstMap = Eigen::Map<const Matrix>;
-  static constexpr bool kTransposedCopy = false;
   static void nn(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k, bool accumulate) {
     tiledProduct<false, false>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, k, n), accumulate);
   }
   static void nt(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k) {
     tiledProduct<false, true>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, n, k), true);
   }
-  static void tn(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k) {
+  static void tn(const Scalar* a, const Scalar* b, Scalar* c, Index m, Index n, Index k, Scalar* /*scratch*/) {
     tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
   }
 };
@@ -96,8 +95,10 @@ struct Gemm<float> {
   using Matrix = Eigen::MatrixXf;
   using Map = Eigen::Map<Matrix>;
   using ConstMap = Eigen::Map<const Matrix>;
-  static constexpr bool kTransposedCopy = true;
+  // libxsmm vectorizes along m: below 16 rows (the critic's 1-row output layer) Eigen is faster (README table)
+  static constexpr Index kMinRows = 16;
   static libxsmm_smmfunction kernel(Index m, Index n, Index k, bool trans_b, bool accumulate) {
+    if (m < kMinRows) return nullptr;
     const libxsmm_blasint mm = libxsmm_blasint(m), nn = libxsmm_blasint(n), kk = libxsmm_blasint(k);
     const libxsmm_blasint lda = mm, ldb = trans_b ? nn : kk, ldc = mm;
     const float alpha = 1, beta = accumulate ? 1.0f : 0.0f;
@@ -118,8 +119,15 @@ struct Gemm<float> {
     if (const auto f = kernel(m, n, k, true, true)) f(a, b, c);
     else tiledProduct<false, true>(Map(c, m, n), ConstMap(a, m, k), ConstMap(b, n, k), true);
   }
-  static void tn(const float* a, const float* b, float* c, Index m, Index n, Index k) {
-    tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
+  // C (m×n) = A (k×m)ᵀ B (k×n): nn on a transposed copy of A (scratch, m·k floats) when libxsmm takes the shape
+  static void tn(const float* a, const float* b, float* c, Index m, Index n, Index k, float* scratch) {
+    if (kernel(m, n, k, false, false) != nullptr) {
+      libxsmm_otrans(scratch, a, sizeof(float), libxsmm_blasint(k), libxsmm_blasint(m), libxsmm_blasint(k),
+                     libxsmm_blasint(m));
+      nn(scratch, b, c, m, n, k, false);
+    } else {
+      tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
+    }
   }
 };
 #endif
@@ -238,7 +246,7 @@ Mlp<Scalar>::Mlp(int input_size, const std::vector<int>& hidden_sizes, int outpu
   grads_ = Vector::Zero(count);
   Eigen::Index largest = 0;
   for (int l = 0; l < layerCount(); ++l) largest = std::max(largest, Eigen::Index(sizes_[l]) * sizes_[l + 1]);
-  if (Gemm<Scalar>::kTransposedCopy) weights_t_.resize(largest);
+  weights_t_.resize(largest);  // the scratch of Gemm::tn
 #if SKILLSPACE_HAVE_LIBXSMM
   libxsmm_init();  // its first call allocates its registry: here, not in a forward
 #endif
@@ -338,13 +346,7 @@ typename Mlp<Scalar>::ConstMatrixMap Mlp<Scalar>::backward(const Eigen::Ref<cons
     if (l == 0 && !input_grad) break;
     // δ_{l−1} = (W_lᵀ δ_l) ⊙ elu'(h_l) with ∂L/∂b_{l−1} += Σ_batch δ_{l−1} in the same pass; ∂L/∂x = W_0ᵀ δ_0
     Scalar* target = l > 0 ? deltas_[l - 1].data() : grad_input_.data();
-    if constexpr (Gemm<Scalar>::kTransposedCopy) {
-      Scalar* wt = weights_t_.data();
-      MatrixMap(wt, in, out).noalias() = ConstMatrixMap(w, out, in).transpose();
-      Gemm<Scalar>::nn(wt, delta, target, in, n, out, false);
-    } else {
-      Gemm<Scalar>::tn(w, delta, target, in, n, out);
-    }
+    Gemm<Scalar>::tn(w, delta, target, in, n, out, weights_t_.data());
     if (l > 0) {
       const Eigen::Index b_prev = offset_[l - 1] + Eigen::Index(sizes_[l]) * sizes_[l - 1];
       Pointwise<Scalar>::eluGrad(target, in, activations_[l].data(), in, in, n,

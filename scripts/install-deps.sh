@@ -8,6 +8,8 @@ packages=(
   libsimbody-dev libeigen3-dev libnlopt-cxx-dev libsundials-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgtest-dev googletest
+  # JIT GEMM kernels for the networks (agent/mlp.cpp; optional for CMake, which falls back to Eigen)
+  libxsmm-dev
   gnuplot-nox
   # A one-node SLURM on localhost for the batch-sweep integration test (tests/slurm/); no services are
   # enabled or started by the test, it runs the daemons itself.

@@ -290,6 +290,36 @@ TEST(Mlp, FloatAndDoubleGiveTheSameForwardToFloatTolerance) {
   EXPECT_GT(scale, 0.1);  // not a trivial comparison of zeros
 }
 
+// The float networks run other products than double (libxsmm's kernels when the build has it, with ∂L/∂x on a
+// transposed copy of W; Eigen otherwise): forward, parameter and input gradients must agree with the double
+// network to float tolerance, for non-square layers, a 1-row output (below libxsmm's 16-row limit), an 18-row
+// output and batches that are not multiples of the packet size.
+TEST(Mlp, FloatBackwardMatchesDoubleForParametersAndInput) {
+  std::mt19937_64 rng(16);
+  for (const int out : {1, 18}) {
+    for (const int batch : {256, 7}) {
+      Mlp<double> net_d(50, {200, 120}, out, batch);
+      net_d.init(rng);
+      net_d.params() += 0.05 * randomMatrix(net_d.paramCount(), 1, rng);
+      Mlp<float> net_f(50, {200, 120}, out, batch);
+      net_f.params() = net_d.params().cast<float>();
+      const MatrixD x = randomMatrix(50, batch, rng);
+      const MatrixD c = randomMatrix(out, batch, rng);
+      const MatrixD y_d = net_d.forward(x);
+      const MatrixD gx_d = net_d.backward(c);
+      const Eigen::MatrixXf y_f = net_f.forward(x.cast<float>());
+      const Eigen::MatrixXf gx_f = net_f.backward(c.cast<float>());
+      const auto close = [](const auto& f, const MatrixD& d) {
+        return (f.template cast<double>() - d).cwiseAbs().maxCoeff() <= 1e-4 * std::max(1.0, d.cwiseAbs().maxCoeff());
+      };
+      EXPECT_TRUE(close(y_f, y_d)) << "forward, out " << out << ", batch " << batch;
+      EXPECT_TRUE(close(gx_f, gx_d)) << "input gradient, out " << out << ", batch " << batch;
+      EXPECT_TRUE(close(net_f.grads(), MatrixD(net_d.grads()))) << "parameter gradients, out " << out << ", batch " << batch;
+      EXPECT_GT(gx_d.cwiseAbs().maxCoeff(), 1e-3);
+    }
+  }
+}
+
 TEST(Mlp, BatchLargerThanReservedGrowsAndEachColumnIsComputedIndependently) {
   std::mt19937_64 rng(12);
   Mlp<double> net(3, {6, 6}, 2, 2);
