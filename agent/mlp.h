@@ -72,7 +72,8 @@ class Mlp {
   // stays valid until the next forward().
   ConstMatrixMap forward(const Eigen::Ref<const Matrix>& input);
   // The same without the input copy: write the input into inputBuffer(n) (inputSize() × n, grows the buffers
-  // if n > maxBatch()), then forwardBuffered(n).
+  // if n > maxBatch()), then forwardBuffered(n). After a forward, inputBuffer(n) views that forward's input (until
+  // it is written again).
   MatrixMap inputBuffer(int n);
   ConstMatrixMap forwardBuffered(int n);
 

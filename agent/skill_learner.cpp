@@ -64,7 +64,7 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
   const int BN = config_.batch_size * config_.retrace.sequence_length;
   const int M = config_.retrace.action_samples;
   const int critic_in = S_ + A_ + dz_ + (config_.variant == Variant::kFlat ? 0 : T_);
-  policy_ = Mlp<Scalar>(S_ + cond_, config_.policy.hidden, 2 * A_, BN);
+  policy_ = Mlp<Scalar>(S_ + cond_, config_.policy.hidden, 2 * A_, 2 * BN);  // π at (s, z) and (s', z) in one pass
   critic_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, BN);
   critic_target_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, (M + 1) * BN);
   policy_.init(rng_, Scalar(0.1));
@@ -115,19 +115,20 @@ void SkillLearnerT<Scalar>::latentFromBatch(const ReplayBatch& batch, Matrix& co
 // x = [s; c]
 template <typename Scalar>
 void SkillLearnerT<Scalar>::buildPolicyInput(const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& cond,
-                                             Matrix& x) const {
-  x.resize(S_ + cond_, s.cols());
+                                             Eigen::Ref<Matrix> x) const {
   x.topRows(S_) = s;
   if (cond_ > 0) x.bottomRows(cond_) = cond;
 }
 
-// The critic's input layout, one column per replayed step: [s; a; z; one-hot(t)] (rows S, A, d_z, T; no z
-// for task-id and flat, no t for flat). Writes every row of the BN columns `x` but the action rows, which the
-// caller fills (replayed, sampled or fresh actions).
+// The critic's input layout, one column per replayed step: [s; a; z; one-hot(t)] (rows S, A, d_z, T; no z for
+// task-id and flat, no t for flat), written into x (critic input rows × BN, e.g. a block of the networks' input
+// buffer): the one layout of the target critic's blocks, the critic loss and the actor.
 template <typename Scalar>
 void SkillLearnerT<Scalar>::criticInput(const ReplayBatch& batch, const Eigen::Ref<const Matrix>& s,
-                                        const Eigen::Ref<const Matrix>& z, Eigen::Ref<Matrix> x) const {
+                                        const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& z,
+                                        Eigen::Ref<Matrix> x) const {
   x.topRows(S_) = s;
+  x.middleRows(S_, A_) = a;
   if (dz_ > 0) x.middleRows(S_ + A_, dz_) = z;
   if (config_.variant == Variant::kFlat) return;
   const int rows_offset = S_ + A_ + dz_;
@@ -220,10 +221,10 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   // log q_ψ(z|a_j, s_j^H) of the replayed z, with the current ψ (for r̂ and, in computeInferenceGradient, eq. 6)
   row_a_.setZero();
   if (dz_ > 0) {
-    hist_in_.resize(batch.s_history.rows() + A_, BN);
-    hist_in_.topRows(batch.s_history.rows()) = batch.s_history.cast<Scalar>();
-    hist_in_.bottomRows(A_) = u_;
-    inf_raw_ = inference_.forward(hist_in_);
+    auto hist_in = inference_.inputBuffer(BN);  // [s^H; u]
+    hist_in.topRows(batch.s_history.rows()) = batch.s_history.template cast<Scalar>();
+    hist_in.bottomRows(A_) = u_;
+    inf_raw_ = inference_.forwardBuffered(BN);
     if (bernoulli_) {
       Bernoulli<Scalar>::logPmf(cond_b_, inf_raw_, row_a_);
     } else {
@@ -252,12 +253,19 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
     stats.embedding_log_prob = maskedMean(log_pz_f_, batch.valid, n_valid);
   }
 
-  // π_θ(·|s_j, z) with the current θ: log π(u_j|s_j,z) for c_j, H[π(·|s_j,z)] for r̂_j
-  buildPolicyInput(s_, cond_b_, pol_in_);
-  pol_raw_ = policy_.forward(pol_in_);
-  headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
+  // π_θ(·|s_j, z) with the current θ: log π(u_j|s_j,z) for c_j, H[π(·|s_j,z)] for r̂_j; and π_θ(·|s_{j+1}, z) for
+  // E_π Q' below: one forward over the 2 BN columns [s, z | s', z]
+  {
+    auto pol_in = policy_.inputBuffer(2 * BN);
+    buildPolicyInput(s_, cond_b_, pol_in.leftCols(BN));
+    buildPolicyInput(s_next_, cond_b_, pol_in.rightCols(BN));
+  }
+  const auto pol_raw_both = policy_.forwardBuffered(2 * BN);
+  headToDistribution(pol_raw_both.leftCols(BN), pol_mean_, pol_log_std_);
+  headToDistribution(pol_raw_both.rightCols(BN), pol_next_mean_, pol_next_log_std_);
   stats.policy_log_std_at_bound =
-      double(Clamp<Scalar>::countAtBound(pol_raw_.bottomRows(A_), Scalar(config_.policy.log_std_min), log_std_max_policy_)) /
+      double(Clamp<Scalar>::countAtBound(pol_raw_both.leftCols(BN).bottomRows(A_), Scalar(config_.policy.log_std_min),
+                                         log_std_max_policy_)) /
       double(A_ * BN);
   DiagGaussian<Scalar>::logDensity(u_, pol_mean_, pol_log_std_, row_b_);
   for (int i = 0; i < BN; ++i) log_pi_f_[i] = static_cast<float>(row_b_[i]);
@@ -281,23 +289,16 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
 
   // E_π Q'(s_{j+1},·; z, t) ≈ (1/M) Σ_m Q'(s_{j+1}, a'_m; z, t),  a'_m = μ + σ ε_m ~ π(·|s_{j+1}, z)   (eq. 7)
   // and Q'(s_j, u_j; z, t), in one forward of the target critic over (M + 1) BN columns.
-  buildPolicyInput(s_next_, cond_b_, pol_next_in_);
-  {
-    const auto raw_next = policy_.forward(pol_next_in_);
-    headToDistribution(raw_next, pol_next_mean_, pol_next_log_std_);
-  }
-  const int in_rows = critic_target_.inputSize();
-  crit_tgt_in_.resize(in_rows, (M + 1) * BN);
+  // the target critic's input, written into its input buffer: M blocks [s'; a'_m; z; t], then [s; u; z; t]
+  auto tgt_in = critic_target_.inputBuffer((M + 1) * BN);
+  a_new_.resize(A_, BN);
   for (int m = 0; m < M; ++m) {
-    auto blk = crit_tgt_in_.middleCols(m * BN, BN);
-    criticInput(batch, s_next_, cond_b_, blk);
-    blk.middleRows(S_, A_) =
-        pol_next_mean_ + (pol_next_log_std_.array().exp() * noise.eps_next.middleCols(m * BN, BN).array()).matrix();
+    a_new_ = pol_next_mean_ + (pol_next_log_std_.array().exp() * noise.eps_next.middleCols(m * BN, BN).array()).matrix();
+    criticInput(batch, s_next_, a_new_, cond_b_, tgt_in.middleCols(m * BN, BN));
   }
-  criticInput(batch, s_, cond_b_, crit_tgt_in_.middleCols(M * BN, BN));
-  crit_tgt_in_.middleCols(M * BN, BN).middleRows(S_, A_) = u_;
+  criticInput(batch, s_, u_, cond_b_, tgt_in.middleCols(M * BN, BN));
   {
-    const auto q_all = critic_target_.forward(crit_tgt_in_);
+    const auto q_all = critic_target_.forwardBuffered((M + 1) * BN);
     v_next_f_.resize(BN);
     q_tgt_f_.resize(BN);
     for (int i = 0; i < BN; ++i) {
@@ -312,10 +313,8 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   calcRetraceTargets(batch, config_.retrace.gamma, r_hat_f_, q_tgt_f_, v_next_f_, c_f_, q_ret_f_);
 
   // L(ω) = ½ mean_j (Q_ω(s_j, u_j; z, t) − Q_ret_j)²   (A.2)
-  crit_in_.resize(in_rows, BN);
-  criticInput(batch, s_, cond_b_, crit_in_);
-  crit_in_.middleRows(S_, A_) = u_;
-  const auto q = critic_.forward(crit_in_);
+  critic_.inputBuffer(BN) = tgt_in.middleCols(M * BN, BN);  // the same [s; u; z; t]
+  const auto q = critic_.forwardBuffered(BN);
   q_grad_.resize(1, BN);
   double loss = 0, abs_q = 0;
   for (int i = 0; i < BN; ++i) {
@@ -355,8 +354,8 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
       z_soft_.resize(dz_, BN);
       Bernoulli<Scalar>::relaxedSample(z_logits_, noise.eps_z, tau, z_soft_, z_new_);
       if (!config_.embedding.straight_through) z_new_ = z_soft_;
-      row_a_.resize(T_);
-      Bernoulli<Scalar>::entropy(emb_logits_, row_a_);
+      task_a_.resize(T_);
+      Bernoulli<Scalar>::entropy(emb_logits_, task_a_);
     } else {
       emb_mu_ = emb_out_.topRows(dz_);
       emb_log_std_.resize(dz_, T_);
@@ -369,20 +368,20 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
         z_log_std_.col(i) = emb_log_std_.col(batch.task[i]);
       }
       DiagGaussian<Scalar>::sample(z_mu_, z_log_std_, noise.eps_z, z_new_);
-      row_a_.resize(T_);
-      DiagGaussian<Scalar>::entropy(emb_log_std_, row_a_);
+      task_a_.resize(T_);
+      DiagGaussian<Scalar>::entropy(emb_log_std_, task_a_);
     }
-    entropy_term = static_cast<double>(row_a_.sum()) / T_;
+    entropy_term = static_cast<double>(task_a_.sum()) / T_;
     cond = &z_new_;
   }
   // KL(p_φ(z|t) ‖ prior) per task, prior N(0, I) or Bernoulli(½): the anchor of LearnerConfig::prior_kl
   double prior_term = 0;
   if (dz_ > 0 && config_.prior_kl > 0) {
     prior_zero_.setZero(dz_, T_);
-    row_b_.resize(T_);
-    if (bernoulli_) Bernoulli<Scalar>::kl(emb_logits_, prior_zero_, row_b_);
-    else DiagGaussian<Scalar>::kl(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, row_b_);
-    prior_term = static_cast<double>(row_b_.sum()) / T_;
+    task_b_.resize(T_);
+    if (bernoulli_) Bernoulli<Scalar>::kl(emb_logits_, prior_zero_, task_b_);
+    else DiagGaussian<Scalar>::kl(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, task_b_);
+    prior_term = static_cast<double>(task_b_.sum()) / T_;
   }
 
   // J(θ, φ) = mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]] + α1 mean_t H[p_φ(z|t)]   (eq. 5, 14, 15)
@@ -401,17 +400,17 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   if (dz_ == 0) return;
   // ∂/∂z = ∂Q/∂z + ∂(policy terms)/∂z (actorPass, in dz_new_), then back to φ through the reparameterization
   emb_grad_.setZero(emb_out_.rows(), T_);
-  row_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
+  task_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
   const bool prior = config_.prior_kl > 0;
-  if (prior) row_b_.setConstant(T_, Scalar(config_.prior_kl) / Scalar(T_));  // ∂(β mean_t KL_t)/∂KL_t
+  if (prior) task_b_.setConstant(T_, Scalar(config_.prior_kl) / Scalar(T_));  // ∂(β mean_t KL_t)/∂KL_t
   if (bernoulli_) {
     // straight-through: ∂L/∂ℓ = ∂L/∂z ⊙ z̃ (1 − z̃) / τ   (eq. 15)
     dz_logits_.setZero(dz_, BN);
     Bernoulli<Scalar>::relaxedSampleBackward(z_soft_, tau, dz_new_, dz_logits_);
     dtask_a_.setZero(dz_, T_);
     for (int i = 0; i < BN; ++i) dtask_a_.col(batch.task[i]) += dz_logits_.col(i);
-    Bernoulli<Scalar>::entropyBackward(emb_logits_, row_a_, dtask_a_);
-    if (prior) Bernoulli<Scalar>::klBackward(emb_logits_, prior_zero_, row_b_, dtask_a_, empty_);
+    Bernoulli<Scalar>::entropyBackward(emb_logits_, task_a_, dtask_a_);
+    if (prior) Bernoulli<Scalar>::klBackward(emb_logits_, prior_zero_, task_b_, dtask_a_, empty_);
     const Scalar b = Scalar(config_.embedding.logit_bound);
     Clamp<Scalar>::backward(emb_out_, -b, b, dtask_a_, emb_grad_, bound_mode_);
   } else {
@@ -424,9 +423,9 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
       dtask_a_.col(batch.task[i]) += dz_mu_.col(i);
       dtask_b_.col(batch.task[i]) += dz_log_std_.col(i);
     }
-    DiagGaussian<Scalar>::entropyBackward(row_a_, dtask_b_);
+    DiagGaussian<Scalar>::entropyBackward(task_a_, dtask_b_);
     // ∂KL/∂μ = μ, ∂KL/∂log σ = σ² − 1 (against N(0, I))
-    if (prior) DiagGaussian<Scalar>::klBackward(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, row_b_, dtask_a_, dtask_b_, empty_, empty_);
+    if (prior) DiagGaussian<Scalar>::klBackward(emb_mu_, emb_log_std_, prior_zero_, prior_zero_, task_b_, dtask_a_, dtask_b_, empty_, empty_);
     emb_grad_.topRows(dz_) = dtask_a_;
     Clamp<Scalar>::backward(emb_out_.bottomRows(dz_), Scalar(config_.embedding.log_std_min),
                             Scalar(config_.embedding.log_std_max), dtask_b_, emb_grad_.bottomRows(dz_), bound_mode_);
@@ -444,18 +443,15 @@ double SkillLearnerT<Scalar>::actorPass(const ReplayBatch& batch, const UpdateNo
   const int BN = batch.columns();
   const Scalar alpha3 = Scalar(config_.alpha3);
   // a = g_θ(s, z, ε_a) = μ_θ(s,z) + σ_θ(s,z) ε_a   (eq. 14)
-  buildPolicyInput(s_, cond, pol_in_);
-  pol_raw_ = policy_.forward(pol_in_);
+  buildPolicyInput(s_, cond, policy_.inputBuffer(BN));
+  pol_raw_ = policy_.forwardBuffered(BN);
   headToDistribution(pol_raw_, pol_mean_, pol_log_std_);
   a_new_.resize(A_, BN);
   DiagGaussian<Scalar>::sample(pol_mean_, pol_log_std_, noise.eps_a, a_new_);
 
   // mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]]   (eq. 5, 14)
-  const int in_rows = critic_.inputSize();
-  crit_in_.resize(in_rows, BN);
-  criticInput(batch, s_, cond, crit_in_);
-  crit_in_.middleRows(S_, A_) = a_new_;
-  const auto q = critic_.forward(crit_in_);
+  criticInput(batch, s_, a_new_, cond, critic_.inputBuffer(BN));
+  const auto q = critic_.forwardBuffered(BN);
   row_b_.resize(BN);
   DiagGaussian<Scalar>::entropy(pol_log_std_, row_b_);
   double objective = 0;

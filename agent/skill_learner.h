@@ -172,8 +172,10 @@ class SkillLearnerT {
   Scalar policyLogStdMax() const { return log_std_max_policy_; }
 
  private:
-  void buildPolicyInput(const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& cond, Matrix& x) const;
-  void criticInput(const ReplayBatch& batch, const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& z,
+  void buildPolicyInput(const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& cond,
+                        Eigen::Ref<Matrix> x) const;
+  void criticInput(const ReplayBatch& batch, const Eigen::Ref<const Matrix>& s, const Eigen::Ref<const Matrix>& a,
+                   const Eigen::Ref<const Matrix>& z,
                    Eigen::Ref<Matrix> x) const;
   void headToDistribution(const Eigen::Ref<const Matrix>& raw, Matrix& mean, Matrix& log_std) const;
   void latentFromBatch(const ReplayBatch& batch, Matrix& cond) const;
@@ -204,10 +206,10 @@ class SkillLearnerT {
   // Work buffers (sized at the first update for a batch shape; reused).
   Matrix identity_T_;
   Matrix emb_out_, emb_mu_, emb_log_std_, emb_logits_, emb_grad_;
-  Matrix s_, s_next_, u_, zb_, hist_in_, cond_b_;
-  Matrix pol_in_, pol_raw_, pol_mean_, pol_log_std_, pol_raw_grad_;
-  Matrix pol_next_in_, pol_next_mean_, pol_next_log_std_;
-  Matrix crit_in_, crit_tgt_in_, q_grad_;
+  Matrix s_, s_next_, u_, zb_, cond_b_;
+  Matrix pol_raw_, pol_mean_, pol_log_std_, pol_raw_grad_;
+  Matrix pol_next_mean_, pol_next_log_std_;
+  Matrix q_grad_;
   Matrix z_new_, z_soft_, z_mu_, z_log_std_, z_logits_, dz_new_, dz_mu_, dz_log_std_, dz_logits_;
   Matrix a_new_, da_, dmean_, dlog_std_;
   Matrix inf_raw_, inf_mu_, inf_log_std_, inf_grad_, inf_grad_mu_, inf_grad_ls_, empty_;
@@ -216,7 +218,8 @@ class SkillLearnerT {
   Matrix dtask_a_, dtask_b_;
   UpdateNoise<Scalar> noise_;
   UpdateStats last_stats_;
-  RowVector row_a_, row_b_, row_c_;
+  RowVector row_a_, row_b_, row_c_;  // per batch column (BN)
+  RowVector task_a_, task_b_;         // per task (T): their own buffers, so no update resizes one back and forth
   Eigen::VectorXf r_hat_f_, q_tgt_f_, v_next_f_, c_f_, log_pi_f_, log_pz_f_, q_ret_f_, zeros_f_;
 };
 
