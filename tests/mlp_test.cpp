@@ -13,6 +13,8 @@
 #include "agent/adam.h"
 #include "agent/distributions.h"
 #include "agent/mlp.h"
+#include "agent/replay_buffer.h"
+#include "agent/skill_learner.h"
 
 // ---- heap-allocation counter: this executable's malloc family forwards to glibc and counts while armed.
 // operator new and Eigen's aligned_malloc both end in malloc, so this sees every heap allocation.
@@ -452,6 +454,62 @@ TEST(HotPath, ForwardBackwardAdamAndDistributionsAllocateNothingUpToTheReservedB
   g_counting = false;
   EXPECT_GE(g_allocations.load(), 1);
   EXPECT_EQ(temporary.cols(), max_batch);
+#endif
+}
+
+// The whole learner update (noise, r̂, targets, critic, actor, inference, every Adam step, the target copy)
+// allocates nothing after its first call at a batch shape, at the paper's sizes: Gaussian and Bernoulli
+// embeddings, and actor_z = replay (two actor passes).
+TEST(HotPath, TheWholeSkillLearnerUpdateAllocatesNothingAfterTheFirst) {
+#if !SKILLSPACE_COUNT_MALLOC
+  GTEST_SKIP() << "malloc counting is off under sanitizers";
+#else
+  dynamics::EnvSpec spec;
+  spec.observation_size = 34;
+  spec.action_size = 9;
+  spec.action_low = Eigen::VectorXd::Constant(9, -1);
+  spec.action_high = Eigen::VectorXd::Constant(9, 1);
+  spec.task_count = 4;
+  spec.horizon = 50;
+  for (const bool bernoulli : {false, true}) {
+    for (const bool replay_z : {false, true}) {
+      LearnerConfig config;
+      config.embedding.family = bernoulli ? Family::kBernoulli : Family::kGaussian;
+      config.actor_z = replay_z ? ActorZ::kReplay : ActorZ::kFresh;
+      config.prior_kl = 1;
+      config.inference_reward = InferenceReward::kMutualInformation;
+      config.critic.target_period = 2;  // the target copy happens inside the counted updates
+      SkillLearner learner(spec, config, 3);
+      ReplayBuffer replay(34, 9, 3);
+      Rng rng(4);
+      std::normal_distribution<float> normal(0, 1);
+      for (int e = 0; e < 8; ++e) {
+        Episode ep;
+        ep.task = e % 4;
+        ep.observations = Eigen::MatrixXf::NullaryExpr(34, 50, [&] { return normal(rng); });
+        ep.actions = Eigen::MatrixXf::NullaryExpr(9, 50, [&] { return normal(rng); });
+        ep.rewards = Eigen::VectorXf::NullaryExpr(50, [&] { return normal(rng); });
+        ep.log_b_u = Eigen::VectorXf::Constant(50, -5.0f);
+        ep.z = bernoulli ? Eigen::MatrixXf(Eigen::MatrixXf::Ones(3, 1)) : Eigen::MatrixXf::NullaryExpr(3, 1, [&] { return normal(rng); });
+        ep.log_b_z = Eigen::VectorXf::Constant(1, -2.0f);
+        ep.final_observation = Eigen::VectorXf::NullaryExpr(34, [&] { return normal(rng); });
+        replay.add(std::move(ep));
+      }
+      ReplayBatch batch;
+      replay.sample(32, 8, 3, rng, batch);
+      learner.update(batch);  // the first update at this shape sizes the work buffers
+      for (int i = 0; i < 3; ++i) {
+        replay.sample(32, 8, 3, rng, batch);
+        g_allocations = 0;
+        g_counting = true;
+        const UpdateStats stats = learner.update(batch);
+        g_counting = false;
+        EXPECT_EQ(g_allocations.load(), 0) << "bernoulli " << bernoulli << ", actor_z replay " << replay_z;
+        EXPECT_FALSE(stats.skipped);
+      }
+      EXPECT_EQ(learner.updates(), 4);
+    }
+  }
 #endif
 }
 
