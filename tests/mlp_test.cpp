@@ -464,13 +464,10 @@ TEST(HotPath, TheWholeSkillLearnerUpdateAllocatesNothingAfterTheFirst) {
 #if !SKILLSPACE_COUNT_MALLOC
   GTEST_SKIP() << "malloc counting is off under sanitizers";
 #else
-  dynamics::EnvSpec spec;
-  spec.observation_size = 34;
-  spec.action_size = 9;
-  spec.action_low = Eigen::VectorXd::Constant(9, -1);
-  spec.action_high = Eigen::VectorXd::Constant(9, 1);
-  spec.task_count = 4;
-  spec.horizon = 50;
+  dynamics::EnvSpec spec;  // the paper's sizes: observation 34, action 9 in [-1, 1], 4 tasks
+  spec.observation_size = 34, spec.action_size = 9, spec.task_count = 4, spec.horizon = 50;
+  spec.action_high = Eigen::VectorXd::Ones(9);
+  spec.action_low = -spec.action_high;
   for (const bool bernoulli : {false, true}) {
     for (const bool replay_z : {false, true}) {
       LearnerConfig config;
