@@ -20,7 +20,8 @@ One update, the same passes as SkillLearner::update (agent/skill_learner.cpp):
 Differences, each in PyTorch's favour or neutral: the Retrace recursion is written on the differences
 Q_ret − Q' (2 tensor ops per step instead of a scalar loop); the clamps use PyTorch's own gradient (0 outside
 the bounds) instead of skillspace's `inward` mode (no parameter of the benchmark reaches a bound, so the
-gradients are the same); no statistics (UpdateStats) are computed beyond the losses.
+gradients are the same); no statistics (UpdateStats) are computed beyond the losses. Adam is torch.optim.Adam
+with its defaults (PyTorch 1.13 on the CPU: the per-tensor loop, foreach off).
 
 Prints one CSV line per configuration: benchmark,tasks,sequences,sequence_length,action_samples,median_us,cpu_us
 """
