@@ -30,15 +30,17 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-# libxsmm (Debian libxsmm-dev, static libraries): optional, Eigen is the fallback. libxsmmnoblas stands in for
-# the BLAS that libxsmm would call for shapes it does not JIT; agent/mlp.cpp never asks it for those.
+# libxsmm (Debian libxsmm-dev, static libraries): optional, Eigen is the fallback. libxsmm calls the system
+# BLAS for shapes it does not JIT (agent/mlp.cpp never asks it for those), so it links against BLAS itself.
+# Not libxsmmnoblas: its dgemm_/sgemm_ stand-ins would be defined in our executables and take the place of
+# the BLAS that Simbody's LAPACK calls (the rail constraint's tests failed that way).
 set(SKILLSPACE_LIBXSMM_LIBRARIES "")
 if(NOT SKILLSPACE_LIBXSMM STREQUAL "OFF")
   find_path(LIBXSMM_INCLUDE_DIR libxsmm.h)
   find_library(LIBXSMM_LIBRARY NAMES libxsmm.a xsmm)
-  find_library(LIBXSMM_NOBLAS_LIBRARY NAMES libxsmmnoblas.a xsmmnoblas)
-  if(LIBXSMM_INCLUDE_DIR AND LIBXSMM_LIBRARY AND LIBXSMM_NOBLAS_LIBRARY)
-    set(SKILLSPACE_LIBXSMM_LIBRARIES ${LIBXSMM_LIBRARY} ${LIBXSMM_NOBLAS_LIBRARY} ${CMAKE_DL_LIBS} rt)
+  find_package(BLAS)
+  if(LIBXSMM_INCLUDE_DIR AND LIBXSMM_LIBRARY AND BLAS_FOUND)
+    set(SKILLSPACE_LIBXSMM_LIBRARIES ${LIBXSMM_LIBRARY} ${BLAS_LIBRARIES} ${CMAKE_DL_LIBS} rt)
     message(STATUS "libxsmm: ${LIBXSMM_LIBRARY} (the float networks use its GEMM kernels)")
   elseif(SKILLSPACE_LIBXSMM STREQUAL "ON")
     message(FATAL_ERROR "SKILLSPACE_LIBXSMM=ON but libxsmm was not found (scripts/install-deps.sh installs libxsmm-dev)")
