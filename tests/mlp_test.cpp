@@ -13,6 +13,8 @@
 #include "agent/adam.h"
 #include "agent/distributions.h"
 #include "agent/mlp.h"
+#include "agent/replay_buffer.h"
+#include "agent/skill_learner.h"
 
 // ---- heap-allocation counter: this executable's malloc family forwards to glibc and counts while armed.
 // operator new and Eigen's aligned_malloc both end in malloc, so this sees every heap allocation.
@@ -290,6 +292,36 @@ TEST(Mlp, FloatAndDoubleGiveTheSameForwardToFloatTolerance) {
   EXPECT_GT(scale, 0.1);  // not a trivial comparison of zeros
 }
 
+// The float networks run other products than double (libxsmm's kernels when the build has it, with ∂L/∂x on a
+// transposed copy of W; Eigen otherwise): forward, parameter and input gradients must agree with the double
+// network to float tolerance, for non-square layers, a 1-row output (below libxsmm's 16-row limit), an 18-row
+// output and batches that are not multiples of the packet size.
+TEST(Mlp, FloatBackwardMatchesDoubleForParametersAndInput) {
+  std::mt19937_64 rng(16);
+  for (const int out : {1, 18}) {
+    for (const int batch : {256, 7}) {
+      Mlp<double> net_d(50, {200, 120}, out, batch);
+      net_d.init(rng);
+      net_d.params() += 0.05 * randomMatrix(net_d.paramCount(), 1, rng);
+      Mlp<float> net_f(50, {200, 120}, out, batch);
+      net_f.params() = net_d.params().cast<float>();
+      const MatrixD x = randomMatrix(50, batch, rng);
+      const MatrixD c = randomMatrix(out, batch, rng);
+      const MatrixD y_d = net_d.forward(x);
+      const MatrixD gx_d = net_d.backward(c);
+      const Eigen::MatrixXf y_f = net_f.forward(x.cast<float>());
+      const Eigen::MatrixXf gx_f = net_f.backward(c.cast<float>());
+      const auto close = [](const auto& f, const MatrixD& d) {
+        return (f.template cast<double>() - d).cwiseAbs().maxCoeff() <= 1e-4 * std::max(1.0, d.cwiseAbs().maxCoeff());
+      };
+      EXPECT_TRUE(close(y_f, y_d)) << "forward, out " << out << ", batch " << batch;
+      EXPECT_TRUE(close(gx_f, gx_d)) << "input gradient, out " << out << ", batch " << batch;
+      EXPECT_TRUE(close(net_f.grads(), MatrixD(net_d.grads()))) << "parameter gradients, out " << out << ", batch " << batch;
+      EXPECT_GT(gx_d.cwiseAbs().maxCoeff(), 1e-3);
+    }
+  }
+}
+
 TEST(Mlp, BatchLargerThanReservedGrowsAndEachColumnIsComputedIndependently) {
   std::mt19937_64 rng(12);
   Mlp<double> net(3, {6, 6}, 2, 2);
@@ -422,6 +454,59 @@ TEST(HotPath, ForwardBackwardAdamAndDistributionsAllocateNothingUpToTheReservedB
   g_counting = false;
   EXPECT_GE(g_allocations.load(), 1);
   EXPECT_EQ(temporary.cols(), max_batch);
+#endif
+}
+
+// The whole learner update (noise, r̂, targets, critic, actor, inference, every Adam step, the target copy)
+// allocates nothing after its first call at a batch shape, at the paper's sizes: Gaussian and Bernoulli
+// embeddings, and actor_z = replay (two actor passes).
+TEST(HotPath, TheWholeSkillLearnerUpdateAllocatesNothingAfterTheFirst) {
+#if !SKILLSPACE_COUNT_MALLOC
+  GTEST_SKIP() << "malloc counting is off under sanitizers";
+#else
+  dynamics::EnvSpec spec;  // the paper's sizes: observation 34, action 9 in [-1, 1], 4 tasks
+  spec.observation_size = 34, spec.action_size = 9, spec.task_count = 4, spec.horizon = 50;
+  spec.action_high = Eigen::VectorXd::Ones(9);
+  spec.action_low = -spec.action_high;
+  for (const bool bernoulli : {false, true}) {
+    for (const bool replay_z : {false, true}) {
+      LearnerConfig config;
+      config.embedding.family = bernoulli ? Family::kBernoulli : Family::kGaussian;
+      config.actor_z = replay_z ? ActorZ::kReplay : ActorZ::kFresh;
+      config.prior_kl = 1;
+      config.inference_reward = InferenceReward::kMutualInformation;
+      config.critic.target_period = 2;  // the target copy happens inside the counted updates
+      SkillLearner learner(spec, config, 3);
+      ReplayBuffer replay(34, 9, 3);
+      Rng rng(4);
+      std::normal_distribution<float> normal(0, 1);
+      for (int e = 0; e < 8; ++e) {
+        Episode ep;
+        ep.task = e % 4;
+        ep.observations = Eigen::MatrixXf::NullaryExpr(34, 50, [&] { return normal(rng); });
+        ep.actions = Eigen::MatrixXf::NullaryExpr(9, 50, [&] { return normal(rng); });
+        ep.rewards = Eigen::VectorXf::NullaryExpr(50, [&] { return normal(rng); });
+        ep.log_b_u = Eigen::VectorXf::Constant(50, -5.0f);
+        ep.z = bernoulli ? Eigen::MatrixXf(Eigen::MatrixXf::Ones(3, 1)) : Eigen::MatrixXf::NullaryExpr(3, 1, [&] { return normal(rng); });
+        ep.log_b_z = Eigen::VectorXf::Constant(1, -2.0f);
+        ep.final_observation = Eigen::VectorXf::NullaryExpr(34, [&] { return normal(rng); });
+        replay.add(std::move(ep));
+      }
+      ReplayBatch batch;
+      replay.sample(32, 8, 3, rng, batch);
+      learner.update(batch);  // the first update at this shape sizes the work buffers
+      for (int i = 0; i < 3; ++i) {
+        replay.sample(32, 8, 3, rng, batch);
+        g_allocations = 0;
+        g_counting = true;
+        const UpdateStats stats = learner.update(batch);
+        g_counting = false;
+        EXPECT_EQ(g_allocations.load(), 0) << "bernoulli " << bernoulli << ", actor_z replay " << replay_z;
+        EXPECT_FALSE(stats.skipped);
+      }
+      EXPECT_EQ(learner.updates(), 4);
+    }
+  }
 #endif
 }
 
