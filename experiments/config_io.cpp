@@ -42,7 +42,13 @@ std::string TomlReader::describe(const toml::node& node) {
 
 const toml::node* TomlReader::claim(const char* key) {
   seen_.insert(key);
-  return table_.get(key);
+  if (const toml::node* n = table_.get(key)) return n;
+  const std::string k(key);
+  const auto dot = k.find('.');
+  if (dot == std::string::npos) return nullptr;
+  dotted_[k.substr(0, dot)].insert(k.substr(dot + 1));
+  const toml::node* parent = table_.get(k.substr(0, dot));
+  return parent && parent->is_table() ? parent->as_table()->get(k.substr(dot + 1)) : nullptr;
 }
 
 void TomlReader::field(const char* key, int& value, int lo, int hi) {
@@ -170,6 +176,18 @@ void TomlReader::field(const char* key, std::vector<std::string>& value, std::in
 void TomlReader::finish() const {
   for (const auto& [k, node] : table_) {
     const std::string key(k.str());
+    const auto group = dotted_.find(key);
+    if (!seen_.count(key) && group != dotted_.end() && node.is_table()) {
+      for (const auto& [sub, n] : *node.as_table())
+        if (!group->second.count(std::string(sub.str())))
+          throw ConfigError("unknown key " + join((key + "." + std::string(sub.str())).c_str()) +
+                            (prefix_.empty() ? "" : " in [" + prefix_ + "]") + "; known keys " + key + ".*: " + [&] {
+                              std::string known;
+                              for (const auto& s : group->second) known += (known.empty() ? "" : ", ") + s;
+                              return known;
+                            }());
+      continue;
+    }
     if (!seen_.count(key)) {
       std::string known;
       for (const auto& s : seen_) known += (known.empty() ? "" : ", ") + s;

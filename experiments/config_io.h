@@ -16,6 +16,7 @@
 #pragma once
 
 #include <initializer_list>
+#include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -120,6 +121,10 @@ class TomlReader {
   const toml::table& table_;
   std::string prefix_;
   std::set<std::string> seen_;
+  // The dotted keys claimed ("arm.damping" of dynamics::SceneConfig): TOML reads `arm.damping = x` (as
+  // TomlWriter writes it, and as `--set env.arm.damping=x` gives it) into the sub-table `arm`; per first
+  // component, the rest of each key, so that finish() refuses an unknown key inside that sub-table.
+  std::map<std::string, std::set<std::string>> dotted_;
 };
 
 // Writes a config as TOML text in declaration order (scalars first, then [sections]), with numbers
