@@ -44,8 +44,21 @@ agent::LearnerConfig DidacticConfig::learnerFor(DidacticVariant variant) const {
   return c;
 }
 
-namespace {
+analysis::EmbeddingParams embeddingParamsOf(const agent::SkillLearner& learner) {
+  analysis::EmbeddingParams p;
+  p.family = learner.config().embedding.family;
+  const Eigen::MatrixXd m = learner.embeddingParams().cast<double>();
+  const int d = learner.zSize();
+  if (p.family == agent::Family::kGaussian) {
+    p.mean = m.topRows(d);
+    p.log_std = m.bottomRows(d);
+  } else {
+    p.logits = m;
+  }
+  return p;
+}
 
+namespace {
 // The history segment [s_{i−H}; …; s_i] of an episode, padded at the start by repeating s_0 (as the replay).
 Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
   const int S = static_cast<int>(obs.rows());
@@ -53,6 +66,24 @@ Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
   for (int k = 0; k <= H; ++k) h.segment(k * S, S) = obs.col(std::max(0, i - H + k));
   return h;
 }
+}  // namespace
+
+EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& learner, const agent::Episode& ep) {
+  EpisodeInferenceError e;
+  if (!learner.config().hasLatent() || ep.z.size() == 0) return e;
+  // σ_t per dimension: the embedding's standard deviation for the episode's task (Gaussian σ, Bernoulli √(p(1−p)))
+  const Eigen::VectorXd sigma_t = analysis::calcEmbeddingStd(embeddingParamsOf(learner)).col(ep.task);
+  const int H = learner.config().inference.history, steps = ep.length();
+  const Eigen::VectorXd z = ep.z.col(0).cast<double>();
+  Eigen::MatrixXd inferred(z.size(), steps);
+  for (int i = 0; i < steps; ++i)
+    inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
+  e.raw = analysis::calcInferenceError(inferred, z);
+  e.scaled = analysis::calcInferenceError(inferred, z, sigma_t);
+  return e;
+}
+
+namespace {
 
 // The CSV files of a didactic run (reports/README.md); trajectories.csv has one z column per dimension.
 CsvSchema didacticSchema(int dz) {
@@ -169,7 +200,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
         for (int t = 0; t < m.embedding.entropy.size(); ++t)
           out.row("embedding.csv", {study, variant, (long long)seed, (long long)m.updates, (long long)t, m.embedding.entropy[t],
                                     m.embedding.max_abs_mean[t], (long long)m.embedding.at_bound[t]});
-        analysis::EmbeddingParams p = embeddingParams(trainer.learner());
+        analysis::EmbeddingParams p = embeddingParamsOf(trainer.learner());
         const Eigen::MatrixXd K = analysis::calcKlMatrix(p);
         for (int i = 0; i < K.rows(); ++i)
           for (int j = 0; j < K.cols(); ++j)
@@ -202,34 +233,13 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
                             std::vector<std::string>&) const {}
 
  private:
-  static analysis::EmbeddingParams embeddingParams(const agent::SkillLearner& learner) {
-    analysis::EmbeddingParams p;
-    p.family = learner.config().embedding.family;
-    const Eigen::MatrixXd m = learner.embeddingParams().cast<double>();
-    const int d = learner.zSize();
-    if (p.family == agent::Family::kGaussian) {
-      p.mean = m.topRows(d);
-      p.log_std = m.bottomRows(d);
-    } else {
-      p.logits = m;
-    }
-    return p;
-  }
-
   void finalRollouts(agent::Trainer& trainer, dynamics::PointMass& env, Rng& rng, const std::string& study,
                      const std::string& variant, int seed, int T, const std::vector<analysis::GoalRegion>& goals,
                      UnitRows& out) const {
     const auto& c = config_;
     const auto& learner = trainer.learner();
-    const int H = learner.config().inference.history;
     std::vector<Eigen::Vector2d> ends;
     int rollout = 0;
-    // σ_t per dimension and task: the embedding's standard deviation (Gaussian σ, Bernoulli √(p(1−p)))
-    Eigen::MatrixXd sigma_t;
-    if (learner.config().hasLatent()) {
-      const analysis::EmbeddingParams p = embeddingParams(learner);
-      sigma_t = analysis::calcEmbeddingStd(p);
-    }
     for (int task = 0; task < T; ++task) {
       for (int k = 0; k < c.eval_rollouts; ++k, ++rollout) {
         agent::ActOptions opt;
@@ -249,14 +259,10 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
         }
         ends.emplace_back(ep.final_observation[0], ep.final_observation[1]);
         if (!learner.config().hasLatent()) continue;
-        Eigen::MatrixXd inferred(z.size(), steps);
-        for (int i = 0; i < steps; ++i)
-          inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
-        const auto err = analysis::calcInferenceError(inferred, z.cast<double>());
-        const auto scaled = analysis::calcInferenceError(inferred, z.cast<double>(), sigma_t.col(task));
+        const EpisodeInferenceError e = episodeInferenceError(learner, ep);
         for (int i = 0; i < steps; ++i)
           out.row("inference_error.csv",
-                  {study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, err[i], scaled[i]});
+                  {study, variant, (long long)seed, (long long)task, (long long)rollout, (long long)i, e.raw[i], e.scaled[i]});
       }
     }
     const auto cov = analysis::calcCoverage(ends, goals, c.coverage_min_fraction);

@@ -13,6 +13,9 @@
 #include <memory>
 
 #include "agent/learner_config.h"
+#include "agent/replay_buffer.h"
+#include "agent/skill_learner.h"
+#include "analysis/embedding_kl.h"
 #include "dynamics/point_mass.h"
 #include "experiments/study.h"
 
@@ -69,5 +72,15 @@ struct DidacticConfig {
 };
 
 std::unique_ptr<Study> makeDidacticStudy(const std::string& name);
+
+// Shared with the manipulation studies (experiments/manipulation.h):
+// The parameters of p_φ(z|t) of a learner with a latent, for analysis/embedding_kl.h.
+analysis::EmbeddingParams embeddingParamsOf(const agent::SkillLearner& learner);
+// The inference error (analysis/inference_error.h) along an episode acted with one z held: per step, raw and in
+// units of σ of p(z|t) of the episode's task. Empty for a learner without a latent.
+struct EpisodeInferenceError {
+  std::vector<double> raw, scaled;
+};
+EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& learner, const agent::Episode& episode);
 
 }  // namespace skillspace::experiments
