@@ -31,16 +31,9 @@ namespace {
 
 using Result = skillspace::testing::CliResult;
 
-// `env` is prepended to the command line, e.g. "SKILLSPACE_STOP_AFTER_CHECKPOINTS=2".
-Result runSkillspace(const std::string& args, const std::string& env = "") {
-  return skillspace::testing::runCommandLine(env + (env.empty() ? "" : " ") + SKILLSPACE_BINARY + " " + args + " 2>&1");
-}
+using skillspace::testing::runSkillspace;
 
-fs::path tempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("skillspace_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path tempDir(const std::string& name) { return skillspace::testing::freshTempDir("skillspace_cli", name); }
 
 const char* kTiny = " --set episodes=3 --set 'task_sets=[\"multigoal\", \"sequence\"]' --quiet";
 

@@ -3,8 +3,11 @@
 
 #include <sys/wait.h>
 
+#include <unistd.h>
+
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 namespace skillspace::testing {
@@ -23,6 +26,21 @@ inline CliResult runCommandLine(const std::string& command) {
   while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
   const int status = pclose(p);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+#ifdef SKILLSPACE_BINARY
+// Runs the skillspace binary with `args`, stderr into the output; `env` is prepended to the command line, e.g.
+// "SKILLSPACE_STOP_AFTER_CHECKPOINTS=2".
+inline CliResult runSkillspace(const std::string& args, const std::string& env = "") {
+  return runCommandLine(env + (env.empty() ? "" : " ") + SKILLSPACE_BINARY + " " + args + " 2>&1");
+}
+#endif
+
+// A fresh path in the temporary directory, <prefix>_<name>_<pid> (removed if it exists).
+inline std::filesystem::path freshTempDir(const std::string& prefix, const std::string& name) {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() / (prefix + "_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  return d;
 }
 
 }  // namespace skillspace::testing
