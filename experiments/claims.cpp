@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "experiments/didactic.h"
+#include "experiments/manipulation_transfer.h"
+#include "experiments/versatility.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 
@@ -22,6 +24,18 @@ double median(std::vector<double> x) {
 std::string fmtCi(const analysis::Aggregate& a, int precision) {
   char buf[128];
   std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, a.mean, precision, a.ci95_low, precision, a.ci95_high);
+  return buf;
+}
+
+std::string fmtMeanCi(const std::vector<double>& values, int precision) {
+  std::vector<double> f;
+  for (double v : values)
+    if (std::isfinite(v)) f.push_back(v);
+  if (f.empty()) return "–";
+  const auto a = analysis::aggregate(f);
+  if (a.n >= 2) return fmtCi(a, precision);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", precision, a.mean);
   return buf;
 }
 
@@ -116,6 +130,29 @@ const std::vector<Claim>& paperClaims() {
       {"two-goal", "regularized", "lower inference error with the regularizer, raw units (Fig. 5)", "lower",
        "lower than unregularized in ≥ 80 % of seeds, paired 95 % CI of the difference below 0", 0.8,
        judgeInferenceErrorRaw},
+      // section 6.2 (experiments/manipulation_transfer.cpp, experiments/versatility.cpp)
+      {"manipulation-transfer", "embedding",
+       "C5 spring-wall: the embedding learns faster early, no-kl reaches a similar asymptote (Fig. 4 left)",
+       "embedding faster early; no-kl similar final",
+       "mean return over the first half of the budget above no-kl's in every seed (paired); mean final success rates "
+       "within 0.2",
+       0.2, judgeSpringWallEarly},
+      {"manipulation-transfer", "embedding", "C6 l-wall: only the embedding solves it reliably (Fig. 4 middle)",
+       "only the embedding solves it",
+       "embedding's final success rate ≥ 0.5 in every seed; no-kl's, task-id's and flat's below 0.5 in the mean", 0.5,
+       judgeOnlyEmbeddingSolves},
+      {"manipulation-transfer", "embedding", "C7 rail-push: only the embedding finds a working embedding (Fig. 4 right)",
+       "only the embedding solves it",
+       "embedding's final success rate ≥ 0.5 in every seed; no-kl's, task-id's and flat's below 0.5 in the mean", 0.5,
+       judgeOnlyEmbeddingSolves},
+      {"manipulation-transfer", "embedding", "C9: the embedding beats learning from scratch in data efficiency (Fig. 4)",
+       "embedding above flat", "area under the return curve above flat's on every task, in every seed", 0,
+       judgeEmbeddingBeatsFlat},
+      {"versatility", "embedding",
+       "C8: z with the inference network gives more versatile block trajectories (Fig. 3 right)", "more versatile",
+       "mean pairwise distance and convex-hull area of the final block displacements above no-kl's in every seed, "
+       "and the paired 95 % CI of both differences above 0 when there are ≥ 2 seeds",
+       0, judgeVersatility},
   };
   return claims;
 }
@@ -125,6 +162,20 @@ std::vector<const Claim*> claimsOf(const std::string& study) {
   for (const auto& c : paperClaims())
     if (c.study == study) r.push_back(&c);
   return r;
+}
+
+std::string claimsTable(const fs::path& dir, const std::string& study) {
+  std::ostringstream md;
+  for (const Claim* claim : claimsOf(study)) {
+    const Evidence e = claim->judge(dir, *claim);
+    if (!e.available) continue;
+    if (md.str().empty())
+      md << "## The paper's claims, judged by their pass rules (experiments/claims.cpp)\n\n"
+         << "| claim | paper | pass rule | ours | verdict |\n|---|---|---|---|---|\n";
+    md << "| " << claim->claim << " | " << claim->paper << " | " << claim->rule << " | " << e.text << " | **"
+       << (e.reproduced ? "reproduced" : "not reproduced") << "** |\n";
+  }
+  return md.str();
 }
 
 std::string paperValue(const std::string& study, const std::string& variant, const std::string& fallback) {

@@ -39,6 +39,9 @@ struct Claim {
 const std::vector<Claim>& paperClaims();
 // The claims of one study (possibly none).
 std::vector<const Claim*> claimsOf(const std::string& study);
+// The claims of `study` judged on the run directory `dir`, as a markdown section: a table with the claim, the
+// paper's value, the pass rule, ours and the verdict ("reproduced" or "not reproduced"); "" when none applies.
+std::string claimsTable(const std::filesystem::path& dir, const std::string& study);
 // The paper's value of the claim about (study, variant), or `fallback` when there is none.
 std::string paperValue(const std::string& study, const std::string& variant, const std::string& fallback);
 
@@ -68,5 +71,8 @@ std::vector<double> pairedInferenceErrorDifference(const std::filesystem::path& 
 double median(std::vector<double> x);
 // "mean [low, high]" with `precision` decimals.
 std::string fmtCi(const analysis::Aggregate& a, int precision = 3);
+// The mean of the finite values with its 95 % CI, "mean [low, high]", or the value alone for one of them; "–" for
+// none.
+std::string fmtMeanCi(const std::vector<double>& values, int precision = 3);
 
 }  // namespace skillspace::experiments

@@ -2,6 +2,9 @@
 #include <map>
 
 #include "experiments/didactic.h"
+#include "experiments/manipulation.h"
+#include "experiments/manipulation_transfer.h"
+#include "experiments/versatility.h"
 #include "experiments/pointmass_random.h"
 #include "experiments/pointmass_transfer.h"
 #include "experiments/suite.h"
@@ -23,6 +26,9 @@ const std::vector<StudyInfo>& studyRegistry() {
     for (const char* name : {"multigoal", "duplicate-tasks", "two-goal"})
       add([name] { return makeDidacticStudy(name); });
     add(makePointMassTransferStudy);
+    add(makeManipulationPretrainStudy);
+    add(makeManipulationTransferStudy);
+    add(makeVersatilityStudy);
     return r;
   }();
   return registry;
