@@ -29,3 +29,6 @@ endforeach()
 # The SLURM job-array sweep on a real one-node SLURM on localhost (tests/slurm/run_slurm_test.sh; needs root).
 add_test(NAME slurm_sweep COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/run_slurm_test.sh $<TARGET_FILE:skillspace>)
 set_tests_properties(slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
+# The manipulation pipeline (experiments/scripts/manipulation_slurm.sh) on the same kind of one-node SLURM.
+add_test(NAME slurm_manipulation COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/run_manipulation_slurm_test.sh $<TARGET_FILE:skillspace>)
+set_tests_properties(slurm_manipulation PROPERTIES LABELS integration TIMEOUT 600)
