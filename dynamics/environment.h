@@ -30,7 +30,7 @@ struct StepResult {
   double reward = 0.0;
   bool terminal = false;   // a true terminal: the value after it is zero
   bool truncated = false;  // time limit or numerical failure: the learner bootstraps
-  std::string truncation_reason;  // "" | "horizon" | "simulation-error" | "non-finite-state"
+  std::string truncation_reason;  // "" | "horizon" | "simulation-error" | "non-finite-state" | "state-out-of-bounds"
 };
 
 // Counters a run reports: numerical trouble is counted, not fatal (docs/DESIGN.md, "Conventions").
@@ -39,7 +39,7 @@ struct EnvCounters {
   std::int64_t episodes = 0;
   std::int64_t clipped_steps = 0;       // steps where at least one action component was clipped
   std::int64_t simulation_errors = 0;   // episodes truncated by a Simbody exception
-  std::int64_t non_finite_states = 0;   // episodes truncated by a NaN/Inf state
+  std::int64_t non_finite_states = 0;   // episodes truncated by a NaN/Inf state or one beyond kMaxAbsObservation
 };
 
 class Environment {

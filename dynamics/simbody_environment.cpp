@@ -104,6 +104,8 @@ StepResult SimbodyEnvironment::step(const Eigen::VectorXd& action) {
   StepResult r;
   r.observation = simulation_->observe(task_);
   if (!r.observation.allFinite()) return failEpisode(counters_.non_finite_states, "non-finite-state");
+  if (r.observation.cwiseAbs().maxCoeff() > kMaxAbsObservation)
+    return failEpisode(counters_.non_finite_states, "state-out-of-bounds");
   try {
     simulation_->finishStep(task_, r);
   } catch (const std::exception& e) {

@@ -36,12 +36,17 @@ std::unique_ptr<SimTK::Integrator> makeIntegrator(SimTK::MultibodySystem& system
 //   4. Simulation::applyAction writes it into the integrator's advanced state; the integrator is
 //      reinitialized at Stage::Dynamics (docs/DESIGN.md: CPodes fails without it) and
 //      Simulation::advanceTo integrates one control period;
-//   5. Simulation::observe; a NaN or Inf in the observation truncates ("non-finite-state");
+//   5. Simulation::observe; a NaN or Inf in the observation truncates ("non-finite-state"), and so does an entry
+//      beyond ±kMaxAbsObservation ("state-out-of-bounds": a diverging integration, whose states reach 1e26
+//      before Simbody throws, would otherwise reach the learner as finite data and overflow its float networks);
 //   6. Simulation::finishStep computes the reward;
 //   7. the horizon truncates ("horizon").
 // A std::exception from the reinitialization, advanceTo or finishStep truncates ("simulation-error", its
-// message in getLastError()). Both failures are counted (simulation_errors, non_finite_states), return a
+// message in getLastError()). The failures are counted (simulation_errors; non_finite_states, out of bounds too), return a
 // zero observation and set isFailed() until the next episode begins.
+// No physical quantity of the scenes comes near it: positions are metres, rates at most a few hundred rad/s.
+constexpr double kMaxAbsObservation = 1e4;
+
 class SimbodyEnvironment : public Environment {
  public:
   SimbodyEnvironment(const SimbodyEnvironment&) = delete;
