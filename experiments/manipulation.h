@@ -92,6 +92,7 @@ struct ManipulationPretrainConfig {
                                          ManipulationPair::kRailPush};
   std::vector<agent::Variant> variants = {agent::Variant::kEmbedding, agent::Variant::kNoKl, agent::Variant::kTaskId};
   double target_success = 0.5;  // summary.md: a task counts as learned at this mean final success rate
+  bool scripted_reference = true;  // the scripted solvers on the final evaluation's episode seeds (success.csv)
   PretrainSettings pretrain;    // its keys at the top level: env_steps, ..., [learner]
   dynamics::SceneConfig env;    // task_set: each pair's own (env.task_set refused)
 
@@ -102,6 +103,7 @@ struct ManipulationPretrainConfig {
     v.field("pairs", pairs);
     v.field("variants", variants);
     v.field("target_success", target_success, 0.0, 1.0);
+    v.field("scripted_reference", scripted_reference);
     pretrain.visit(v);
     v.section("env", env);
   }

@@ -9,6 +9,7 @@
 
 #include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
+#include "dynamics/scripted.h"
 #include "analysis/aggregate.h"
 #include "analysis/embedding_kl.h"
 #include "experiments/claims.h"
@@ -267,8 +268,12 @@ void pretrainUnit(const std::string& study, const PretrainSettings& s, const dyn
     std::vector<double> r;
     double wins = 0, failed = 0;
     for (int e = 0; e < s.final_episodes; ++e) {
-      Rng rng(finalEpisodeSeed(job.seed, task, e));
-      const agent::EpisodeResult res = trainer.runEpisode(eval_env, task, rng);
+      // The episode's start comes from its seed alone, as the scripted reference's (env.reset(task, rng) first):
+      // z is drawn from a stream of its own and passed in.
+      Rng rng(finalEpisodeSeed(job.seed, task, e)), z_rng(finalEpisodeSeed(job.seed, task, e) ^ 0x5a5a5a5a5a5a5a5aull);
+      agent::ActOptions opt;
+      if (trainer.learner().config().hasLatent()) opt.latent = trainer.learner().sampleLatent(task, z_rng);
+      const agent::EpisodeResult res = trainer.runEpisode(eval_env, task, rng, opt);
       r.push_back(res.episode_return);
       wins += success(task, res.episode);
       failed += isFailureObservation(res.episode.final_observation.cast<double>());
@@ -290,6 +295,28 @@ void pretrainUnit(const std::string& study, const PretrainSettings& s, const dyn
       }
   }
   agent::saveTrainerCheckpoint(trainer, path, false);
+}
+
+// The scripted reference of a pair (dynamics/scripted.h runScriptedEpisode): per task, the final evaluation's
+// episodes (the same seeds, so the same starts), as success.csv rows of variant "scripted".
+void scriptedUnit(const std::string& study, const PretrainSettings& s, const dynamics::SceneConfig& env_config,
+                  ManipulationPair pair, Unit& unit) {
+  dynamics::ManipulationScene env(sceneFor(env_config, pretrainTaskSet(pair)));
+  for (int task = 0; task < env.spec().task_count; ++task) {
+    std::vector<double> r;
+    double wins = 0, failed = 0;
+    for (int e = 0; e < s.final_episodes; ++e) {
+      Rng rng(finalEpisodeSeed(unit.seed(), task, e));
+      const dynamics::ScriptedEpisode ep = dynamics::runScriptedEpisode(env, task, rng);
+      r.push_back(ep.episode_return);
+      wins += ep.success && !ep.truncated_early;  // a numerical failure ends on the zero observation
+      failed += ep.truncated_early;
+      unit.progress(std::int64_t(task * s.final_episodes + e + 1) * env.spec().horizon);
+    }
+    unit.rows().row("success.csv", {study, toString(pair), "scripted", (long long)unit.seed(), (long long)task,
+                                    env.getTask(task).scene, (long long)s.final_episodes, analysis::aggregate(r).mean,
+                                    wins / s.final_episodes, failed / s.final_episodes});
+  }
 }
 
 }  // namespace
@@ -358,6 +385,14 @@ std::string perSeedList(const std::vector<double>& x, int precision) {
   return s.str();
 }
 
+// The variants' names, then "scripted" when the scripted reference ran.
+std::vector<std::string> variantsAndScripted(const ManipulationPretrainConfig& c) {
+  std::vector<std::string> v;
+  for (const auto variant : c.variants) v.push_back(toString(variant));
+  if (c.scripted_reference) v.push_back("scripted");
+  return v;
+}
+
 class ManipulationPretrain final : public ConfiguredStudy<ManipulationPretrainConfig> {
  public:
   std::string name() const override { return "manipulation-pretrain"; }
@@ -383,9 +418,26 @@ class ManipulationPretrain final : public ConfiguredStudy<ManipulationPretrainCo
     Pretraining pre(name(), c.pretrain, c.env, jobs, "");
     std::vector<UnitSpec> specs;
     pre.addUnits(specs);
+    // The scripted reference per seed × pair (not checkpointed: seconds), "scripted-<pair>-seed<s>".
+    std::vector<std::size_t> scripted;
+    std::vector<ManipulationPair> scripted_pair;
+    if (c.scripted_reference)
+      for (int seed : ctx.seeds)
+        for (const auto pair : c.pairs) {
+          scripted.push_back(specs.size());
+          scripted_pair.push_back(pair);
+          specs.push_back({std::string("scripted-") + toString(pair) + "-seed" + std::to_string(seed), seed,
+                           std::int64_t(2) * c.pretrain.final_episodes * c.env.horizon});
+        }
     UnitRunner runner(ctx, name(), pretrainSchema(), resolvedConfig(), specs);
     pre.load(runner, ctx);
     pre.run(runner, ctx);
+    runner.run(
+        [&](Unit& unit) {
+          const std::size_t k = std::find(scripted.begin(), scripted.end(), unit.index()) - scripted.begin();
+          scriptedUnit(name(), c.pretrain, c.env, scripted_pair.at(k), unit);
+        },
+        scripted);
     runner.writeCsvs();
     if (!ctx.quiet) *ctx.log << name() << ": CSVs written; now summary.md and the figures\n";
     for (const auto& f : report(ctx.dir, *ctx.log)) ctx.outputs.push_back(f);
@@ -417,14 +469,15 @@ class ManipulationPretrain final : public ConfiguredStudy<ManipulationPretrainCo
        << "for every variant\n(finalEpisodeSeed), z ~ p(z|t), sampled actions. Success = the block inside the goal\n"
        << "region at the episode's end (lift, rail-lift: lifted to the target height), ManipulationScene::isSuccess. A\n"
        << "task counts as learned here when the mean success rate is ≥ " << c.target_success << " (`target_success`).\n"
-       << "*Failed*: the fraction of those episodes a simulation error ended (they count as unsuccessful).\n\n"
+       << "*Failed*: the fraction of those episodes a simulation error ended (they count as unsuccessful). *scripted*:\n"
+       << "the scene's scripted solver (dynamics/scripted.h, runScriptedEpisode) on the same episode seeds (the same\n"
+       << "block and arm starts), the reference for \"learned\".\n\n"
        << "| pair | task | variant | success rate (95 % CI) | per seed | return (95 % CI) | failed | learned | n |\n"
        << "|---|---|---|---|---|---|---|---|---|\n";
     for (const auto pair : c.pairs) {
       const std::string p = toString(pair);
       for (int task = 0; task < 2; ++task)
-        for (const auto variant : c.variants) {
-          const std::string v = toString(variant);
+        for (const std::string& v : variantsAndScripted(c)) {
           std::vector<double> succ, ret, failed;
           std::string scene;
           for (const auto& r : t.rows)

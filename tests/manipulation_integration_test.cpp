@@ -55,17 +55,21 @@ const std::set<std::string> kVariants = {"embedding", "no-kl", "task-id"};
 
 // The pre-training outputs of `d`: every pair × variant × task, success rates in [0, 1], KL ≥ 0, and a learner
 // per pair × variant in checkpoints/.
-void expectPretrainOutputs(const fs::path& d, const std::set<std::string>& pairs, const std::set<std::string>& variants) {
+void expectPretrainOutputs(const fs::path& d, const std::set<std::string>& pairs, const std::set<std::string>& variants,
+                           bool scripted) {
   const auto ret = readCsv(d / "returns.csv");
   EXPECT_EQ(ret.header, (std::vector<std::string>{"study", "pair", "variant", "seed", "env_steps", "task", "scene",
                                                   "return_mean", "return_std", "success_rate"}));
   EXPECT_EQ(values(ret, "pair"), pairs);
-  EXPECT_EQ(values(ret, "variant"), variants);
+  EXPECT_EQ(values(ret, "variant"), variants);  // returns.csv: the learners only
   expectColumnIn(ret, "success_rate", 0, 1, "returns.csv");
   expectColumnIn(ret, "return_mean", -1e6, 1e6, "returns.csv");
   const auto suc = readCsv(d / "success.csv");
-  EXPECT_EQ(suc.rows.size(), pairs.size() * variants.size() * 2) << "a row per pair x variant x task";
+  // a row per pair x variant x task, and per pair x task for the scripted reference
+  EXPECT_EQ(suc.rows.size(), pairs.size() * (variants.size() + (scripted ? 1 : 0)) * 2);
+  EXPECT_EQ(values(suc, "variant").count("scripted"), scripted ? 1u : 0u);
   expectColumnIn(suc, "success_rate", 0, 1, "success.csv");
+  expectColumnIn(suc, "failed_fraction", 0, 1, "success.csv");
   std::set<std::string> scenes = values(suc, "scene");
   for (const auto& p : pairs) {
     if (p == "spring-wall") EXPECT_TRUE(scenes.count("spring-to-goal") && scenes.count("wall-to-goal"));
@@ -169,8 +173,9 @@ TEST(ManipulationStudies, AreListed) {
 
 TEST(ManipulationStudies, PretrainSmokeWritesEveryOutputFileAndFeedsTransferAndVersatility) {
   const fs::path d = pretrainRun("pretrain");
-  expectPretrainOutputs(d, kPairs, kVariants);
+  expectPretrainOutputs(d, kPairs, kVariants, /*scripted=*/true);
   const std::string md = readFile(d / "summary.md");
+  EXPECT_NE(md.find("| scripted |"), std::string::npos);
   EXPECT_NE(md.find("Final success rate per task"), std::string::npos);
   EXPECT_NE(md.find("env steps/s"), std::string::npos);
   expectReportRegenerates(d);
@@ -184,7 +189,7 @@ TEST(ManipulationStudies, TransferSmokePretrainsFirstAndRunsEveryTaskAndMethod) 
   const Result r = runSkillspace("run " + smoke("manipulation-transfer") + " --quiet --out " + d.string());
   ASSERT_EQ(r.code, 0) << r.output;
   // pre-trained here: the variants the methods need (nlopt-search's is embedding's)
-  expectPretrainOutputs(d, kPairs, kVariants);
+  expectPretrainOutputs(d, kPairs, kVariants, /*scripted=*/false);
   const auto t = readCsv(d / "transfer.csv");
   EXPECT_EQ(t.header,
             (std::vector<std::string>{"study", "task", "method", "seed", "env_steps", "return_mean", "success_rate"}));
