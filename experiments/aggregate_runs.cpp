@@ -54,7 +54,7 @@ void flatten(const toml::table& t, const std::string& prefix, std::map<std::stri
 
 struct RunConfig {
   toml::table table;
-  std::map<std::string, std::string> keys;  // without `seeds`
+  std::map<std::string, std::string> keys;  // without `seeds` and `pretrain_dir`
 };
 
 RunConfig readRunConfig(const fs::path& path) {
@@ -67,10 +67,13 @@ RunConfig readRunConfig(const fs::path& path) {
   }
   flatten(c.table, "", c.keys);
   c.keys.erase("seeds");
+  // Where a run's pre-trained learners came from (manipulation-transfer, versatility): on SLURM one
+  // manipulation-pretrain directory per seed (experiments/scripts/manipulation_slurm.sh), so it differs by seed.
+  c.keys.erase("pretrain_dir");
   return c;
 }
 
-// Refuses two configs that differ in any key but `seeds`, naming the first such key.
+// Refuses two configs that differ in any key but `seeds` (and `pretrain_dir`), naming the first such key.
 void requireSameConfig(const RunConfig& a, const fs::path& a_path, const RunConfig& b, const fs::path& b_path) {
   std::set<std::string> keys;
   for (const auto& [k, v] : a.keys) keys.insert(k);
@@ -135,7 +138,11 @@ std::vector<std::string> aggregateDirectory(const fs::path& out, const std::stri
 
   const std::string study_name = config.table["study"].value_or(std::string());
   auto study = makeStudy(study_name);
-  study->configure(config.table);
+  // pretrain_dir differs by seed (manipulation_slurm.sh: one pre-training directory each) and is not checked
+  // again here; the aggregate's config names none (each run's config.toml has its own).
+  toml::table table = config.table;
+  if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");
+  study->configure(table);
   study->setSeeds(seeds);
   reports::writeFileAtomic(target / "config.toml", "# Aggregate of the runs named in manifest.json (`skillspace report`): "
                                                    "their config with the union of their seeds.\n" +

@@ -222,6 +222,11 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
   std::string study_name;
   toml::table table = loadTable(a.target, study_name);
   for (const auto& s : a.sets) applyOverride(table, s);
+  if (a.seeds_given) {  // already in the first configure: a study may check its inputs per seed (pretrain_dir)
+    toml::array seeds;
+    for (int s : parseSeedList(a.seeds)) seeds.push_back(s);
+    table.insert_or_assign("seeds", seeds);
+  }
   auto study = makeStudy(study_name);
   study->configure(table);
   if (a.seeds_given) {

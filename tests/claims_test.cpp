@@ -50,7 +50,8 @@ TEST(Claims, EveryClaimHasItsWordsPaperValueRuleAndMetric) {
     EXPECT_NE(c.judge, nullptr) << c.claim;
     studies.insert(c.study);
   }
-  EXPECT_EQ(studies, (std::set<std::string>{"multigoal", "duplicate-tasks", "two-goal"}));
+  EXPECT_EQ(studies, (std::set<std::string>{"multigoal", "duplicate-tasks", "two-goal", "manipulation-transfer",
+                                             "versatility"}));
   EXPECT_EQ(paperValue("multigoal", "bernoulli", "-"), "4 of 4");
   EXPECT_EQ(paperValue("multigoal", "no-such-variant", "-"), "-");
 }

@@ -5,7 +5,10 @@
 
 #include <set>
 
+#include "reports/atomic_file.h"
+
 #include "experiments/config_io.h"
+#include "experiments/study.h"
 #include "experiments/manipulation.h"
 #include "experiments/manipulation_transfer.h"
 #include "experiments/versatility.h"
@@ -28,6 +31,25 @@ TEST(ManipulationConfig, TheResolvedConfigReadsBackToItselfWithTheArmAndContactK
   ManipulationPretrainConfig back = readText<ManipulationPretrainConfig>(text);
   EXPECT_EQ(writeConfig(back), text);
   EXPECT_EQ(back.env.arm.link_radius, 0.025);
+}
+
+TEST(ManipulationConfig, TheDefaultAndSmokeConfigsAreValidAndTheirResolvedFormReadsBack) {
+  for (const std::string name : {"manipulation-pretrain", "manipulation-transfer", "versatility"}) {
+    auto study = makeStudy(name);
+    ASSERT_NO_THROW(study->configure(parseToml(defaultConfigText(name), name))) << name;
+    const std::string resolved = study->resolvedConfig();
+    study->configure(parseToml(resolved, name + " resolved"));
+    EXPECT_EQ(study->resolvedConfig(), resolved) << name;
+    const std::string smoke = std::string(SKILLSPACE_SOURCE_DIR) + "/experiments/configs/" + name + "-smoke.toml";
+    EXPECT_NO_THROW(study->configure(parseToml(reports::readFile(smoke), smoke))) << smoke;
+  }
+  // the default learner is Table 1's (the paper preset)
+  ManipulationPretrainConfig c;
+  readConfig(parseToml(defaultConfigText("manipulation-pretrain"), "default"), c);
+  EXPECT_EQ(c.pretrain.learner.alpha1, 1e-4);
+  EXPECT_EQ(c.pretrain.learner.alpha2, 1e-5);
+  EXPECT_EQ(c.pretrain.learner.replay.capacity, 100000);
+  EXPECT_EQ(c.pretrain.learner.critic.hidden, (std::vector<int>{200, 200}));
 }
 
 TEST(ManipulationConfig, ADottedOverrideReachesTheArmAndAnUnknownArmKeyIsRefused) {

@@ -270,3 +270,21 @@ TEST(ManipulationStudies, AStoppedAndResumedTransferRunWritesTheSameBytes) {
   fs::remove_all(resumed);
   fs::remove_all(pre);
 }
+
+TEST(ManipulationStudies, TransferSeedsWithTheirOwnPretrainDirectoriesAggregate) {
+  // As on SLURM (experiments/scripts/manipulation_slurm.sh): one pre-training directory per seed.
+  const std::string tiny = " --set 'pairs=[\"l-wall\"]' --set 'variants=[\"embedding\"]'";
+  const fs::path pre0 = pretrainRun("agg_pre0", tiny + " --seeds 0"), pre1 = pretrainRun("agg_pre1", tiny + " --seeds 1");
+  const fs::path out = tempDir("agg");
+  for (const auto& [seed, pre] : {std::make_pair(0, pre0), std::make_pair(1, pre1)}) {
+    const Result r = runSkillspace("run " + smoke("manipulation-transfer") + " --quiet --seeds " + std::to_string(seed) +
+                                   " --out " + (out / ("seed-" + std::to_string(seed))).string() + " --set 'pretrain_dir=\"" +
+                                   pre.string() + "\"' --set 'tasks=[\"l-wall\"]' --set 'methods=[\"embedding\"]'");
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  const Result r = runSkillspace("report " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(values(readCsv(out / "transfer.csv"), "seed"), (std::set<std::string>{"0", "1"}));
+  EXPECT_NE(readFile(out / "summary.md").find("| l-wall | embedding |"), std::string::npos);
+  for (const auto& d : {pre0, pre1, out}) fs::remove_all(d);
+}

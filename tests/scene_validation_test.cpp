@@ -238,7 +238,8 @@ TEST(SceneRobustness, ClipsBadActionsAndTruncatesNumericalFailures) {
     const StepResult s = unstable.step(k % 2 ? t : (-t).eval());
     if (s.truncated) {
       truncated = true;
-      EXPECT_TRUE(s.truncation_reason == "simulation-error" || s.truncation_reason == "non-finite-state")
+      EXPECT_TRUE(s.truncation_reason == "simulation-error" || s.truncation_reason == "non-finite-state" ||
+                  s.truncation_reason == "state-out-of-bounds")
           << s.truncation_reason;
     }
   }
