@@ -19,6 +19,7 @@ struct ManipulationContact::Accum {
   double energy = 0;
   double power = 0;
   std::vector<ContactReport>* reports = nullptr;
+  std::vector<Anchor>* update_anchors = nullptr;  // updateAnchors: write the anchors, no forces
 };
 
 namespace {
@@ -100,6 +101,20 @@ ManipulationContact::ManipulationContact(const SimTK::SimbodyMatterSubsystem& ma
     for (const auto& p : local) ground.push_back(b.X_GC * p);
     box_points_.push_back(std::move(ground));
   }
+  anchors_.resize(block_points_.size() * (1 + boxes_.size()));
+}
+
+void ManipulationContact::updateAnchors(const SimTK::State& s) {
+  if (lossless_ || cfg_.stiction_stiffness <= 0) return;
+  std::vector<Anchor> next(anchors_.size());  // a contact not seen in this state is lost
+  Accum acc;
+  acc.update_anchors = &next;
+  visitContacts(s, acc);
+  anchors_ = std::move(next);
+}
+
+void ManipulationContact::clearAnchors() {
+  for (Anchor& a : anchors_) a = Anchor();
 }
 
 void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const {
@@ -137,7 +152,9 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
   };
 
   // One contact: body A is pushed along n_G at P_G, body B the other way.
-  auto contact = [&](Kin& A, Kin& B, const Vec3& P_G, const Vec3& n_G, double delta, double k) {
+  // anchor: the stiction anchor's index (a block point on the floor or a static box), or −1.
+  const bool stiction = !lossless_ && cfg_.stiction_stiffness > 0;
+  auto contact = [&](Kin& A, Kin& B, const Vec3& P_G, const Vec3& n_G, double delta, double k, int anchor = -1) {
     const Vec3 v = A.calcVelocity(P_G) - B.calcVelocity(P_G);
     const double vn = ~v * n_G;
     const double rate = -vn;  // δ̇
@@ -145,6 +162,40 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     const double fn = std::max(0.0, k * delta + c * rate);
     const Vec3 vt = v - vn * n_G;
     const double slip = vt.norm();
+    if (stiction && anchor >= 0) {
+      // Stiction (header): the spring to the anchor, capped at the Coulomb limit. The previous anchor
+      // comes from anchors_ (calcForce) or, in updateAnchors, from the state of record it is rewritten in.
+      const Anchor& old = anchors_[anchor];
+      const double kt = cfg_.stiction_stiffness;
+      Vec3 d(0);
+      if (old.active) d = P_G - old.a_G, d -= (~d * n_G) * n_G;
+      const Vec3 Fs = -kt * d - cfg_.stiction_damping * vt;
+      const double fs = Fs.norm();
+      const bool sliding = fs > cfg_.mu_static * fn || (old.sliding && slip > cfg_.transition_velocity);
+      const double limit = (sliding ? cfg_.mu_dynamic : cfg_.mu_static) * fn;
+      const bool slips = fs > limit;
+      const Vec3 Ft = slips ? (limit / fs) * Fs : Fs;
+      if (acc.update_anchors) {
+        Anchor& nw = (*acc.update_anchors)[anchor];
+        nw.active = fn > 0;
+        nw.sliding = sliding;
+        const double dn = d.norm();
+        // Drag the anchor so that the spring alone holds at most the limit: k_t |d| ≤ μ f_n.
+        nw.a_G = !old.active ? P_G : (kt * dn > limit ? P_G - (limit / (kt * dn)) * d : old.a_G);
+        return;
+      }
+      const double dc = std::min(d.norm(), limit / kt);
+      acc.energy += 0.5 * k * delta * delta + 0.5 * kt * dc * dc;
+      acc.power += (fn - k * delta) * rate + (slips ? -(~Ft * vt) : cfg_.stiction_damping * (~vt * vt));
+      if (acc.body_forces) {
+        const Vec3 F = fn * n_G + Ft;
+        apply(A, P_G, F);
+        apply(B, P_G, -F);
+      }
+      if (acc.reports) acc.reports->push_back({P_G, n_G, fn, Ft.norm(), slip});
+      return;
+    }
+    if (acc.update_anchors) return;
     double mu = 0;
     if (!lossless_ && slip > 0) {
       const double v_tr = cfg_.max_friction_slope > 0
@@ -168,7 +219,9 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
 
   double depth;
   Vec3 n, pt;
+  const int n_surfaces = 1 + static_cast<int>(boxes_.size());
   for (const ArmSphere& sp : spheres_) {
+    if (acc.update_anchors) break;  // no stiction on the hand
     const SimTK::MobilizedBody& body = matter_.getMobilizedBody(sp.body);
     const Vec3 c_G = body.getBodyTransform(s) * sp.p_BS;
     Kin kin(body, s);
@@ -189,9 +242,9 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     }
   }
   // Block points vs the floor.
-  for (const Vec3& p_K : block_points_) {
-    const Vec3 p_G = X_GK * p_K;
-    if (p_G[2] < 0) contact(block, ground, p_G, Vec3(0, 0, 1), -p_G[2], k_block);
+  for (std::size_t i = 0; i < block_points_.size(); ++i) {
+    const Vec3 p_G = X_GK * block_points_[i];
+    if (p_G[2] < 0) contact(block, ground, p_G, Vec3(0, 0, 1), -p_G[2], k_block, static_cast<int>(i) * n_surfaces);
   }
   // Block vs static boxes, both ways.
   const double r_block = block_half_.norm();
@@ -199,9 +252,10 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
     if (!active_[b]) continue;
     const StaticBox& box = boxes_[b];
     if ((X_GK.p() - box.X_GC.p()).norm() > r_block + box.half.norm()) continue;
-    for (const Vec3& p_K : block_points_) {
-      const Vec3 p_G = X_GK * p_K;
-      if (findPointInBox(~box.X_GC * p_G, box.half, &depth, &n)) contact(block, ground, p_G, box.X_GC.R() * n, depth, k_block);
+    for (std::size_t i = 0; i < block_points_.size(); ++i) {
+      const Vec3 p_G = X_GK * block_points_[i];
+      if (findPointInBox(~box.X_GC * p_G, box.half, &depth, &n))
+        contact(block, ground, p_G, box.X_GC.R() * n, depth, k_block, static_cast<int>(i) * n_surfaces + 1 + static_cast<int>(b));
     }
     for (const Vec3& p_G : box_points_[b]) {
       if ((p_G - X_GK.p()).norm() > r_block) continue;

@@ -141,7 +141,7 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
     scratch = default_state;
 
     integ = makeIntegrator(system, config.integrator, config.accuracy, config.physics_step);
-    integ->setReturnEveryInternalStep(config.track_energy);
+    integ->setReturnEveryInternalStep(true);  // advanceTo updates the stiction anchors after every step
     in_place_reset = config.integrator == Integrator::kSemiExplicitEuler && config.reset_in_place;
     stepper = std::make_unique<SimTK::TimeStepper>(system, *integ);
     rest_z = h;
@@ -242,14 +242,16 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
   }
   // One control period. With track_energy the integrator returns after every internal step and
   // E_diss += ½ (P_k + P_k+1) Δt (trapezoid; the error is O(Δt²) of the error-controlled steps).
+  // The contact's stiction anchors are a discrete state updated after every accepted internal step
+  // (ManipulationContact::updateAnchors), so the integrator returns after each one. t_end is also its
+  // advance limit (as TimeStepper::stepTo sets it): an error-controlled integrator must not step past it
+  // and return an interpolated state, since the next action is written into its advanced state.
   void advanceTo(double t_end) override {
-    if (!config.track_energy) {
-      stepper->stepTo(t_end);
-      return;
-    }
     while (integ->getTime() < t_end - 1e-12) {
       const double t0 = integ->getTime();
-      integ->stepTo(t_end);
+      integ->stepTo(t_end, t_end);
+      contact->updateAnchors(integ->getState());
+      if (!config.track_energy) continue;
       const double p = calcPower(integ->getState());
       dissipated += 0.5 * (power + p) * (integ->getTime() - t0);
       power = p;
@@ -284,6 +286,7 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
 
   // Sets the episode's first state; `healthy`: the previous episode did not fail.
   void start(int t, const std::array<double, kArmDofs>& q, const Transform& X_GK, bool healthy) {
+    contact->clearAnchors();  // before the first realization: both reset paths start without stiction state
     if (in_place_reset && integ_ready && healthy) {
       // Reset in place (fixed-step integrator, healthy previous episode): overwrite every q, u, time and
       // discrete input of the integrator's own state and restart its continuous interval. This skips

@@ -215,6 +215,47 @@ TEST(SceneFriction, BlockOnTiltedTableCreepsLessThan5mmIn2s) {
   EXPECT_LT(creep, 5e-3) << "transition velocity " << c.contact.transition_velocity;
 }
 
+// A block released at rest on the floor (or the table top) stays put: nothing pushes it, so static friction
+// must hold it. Before stiction the regularized friction's explicit 1 ms update was unstable at rest and
+// round-off grew into a rocking walk at some positions (y = 0.0743: +16 mm in 2 s; manipulation_contact.h).
+// The arm holds its home pose (gravity compensation), the hand 20 cm above the floor.
+TEST(SceneFriction, BlockAtRestStaysPutAtAGridOfFloorPositions) {
+  const auto hold = [](const ManipulationScene& env) {
+    const auto tau = env.calcGravityCompensation();
+    return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(tau.data(), kArmDofs));
+  };
+  const auto measure = [&](ManipulationScene& env, const SimTK::Transform& X_GK) {
+    env.resetTo(0, getHomePose(), X_GK);
+    for (int k = 0; k < 40; ++k) env.step(hold(env));  // 2 s
+    return (env.getBlockTransform().p() - X_GK.p()).norm();
+  };
+  SceneConfig c;
+  c.task_set = "push-to-goal";
+  ManipulationScene env(c);
+  double worst = 0;
+  for (double x : {0.42, 0.58})
+    for (double y : {-0.0743, -0.05, 0.0, 0.0123, 0.05, 0.0743, 0.0968}) {
+      const double moved = measure(env, SimTK::Transform(SimTK::Vec3(x, y, c.block_half)));
+      worst = std::max(worst, moved);
+      EXPECT_LT(moved, 1e-3) << "block at (" << x << ", " << y << ") moved " << 1e3 * moved << " mm in 2 s";
+    }
+  // Turned 30° about z, and on the table top (block points vs a static box).
+  const SimTK::Rotation yaw(30 * M_PI / 180, SimTK::ZAxis);
+  const double turned = measure(env, SimTK::Transform(yaw, SimTK::Vec3(0.5, 0.0743, c.block_half)));
+  EXPECT_LT(turned, 1e-3) << "turned block moved " << 1e3 * turned << " mm in 2 s";
+  SceneConfig t = c;
+  t.task_set = "table-push";
+  ManipulationScene table(t);
+  for (double y : {-0.05, 0.0743}) {
+    SimTK::Vec3 p = table.getTask(0).start;
+    p[1] = y;
+    const double moved = measure(table, SimTK::Transform(p));
+    worst = std::max(worst, moved);
+    EXPECT_LT(moved, 1e-3) << "block on the table at y = " << y << " moved " << 1e3 * moved << " mm in 2 s";
+  }
+  RecordProperty("worst_moved_m", std::to_string(std::max(worst, turned)));
+}
+
 TEST(SceneRobustness, ClipsBadActionsAndTruncatesNumericalFailures) {
   SceneConfig c;
   c.task_set = "lift";
