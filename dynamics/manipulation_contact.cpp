@@ -105,7 +105,7 @@ ManipulationContact::ManipulationContact(const SimTK::SimbodyMatterSubsystem& ma
 }
 
 void ManipulationContact::updateAnchors(const SimTK::State& s) {
-  if (lossless_ || cfg_.stiction_stiffness <= 0) return;
+  if (lossless_ || !stiction_enabled_ || cfg_.stiction_stiffness <= 0) return;
   std::vector<Anchor> next(anchors_.size());  // a contact not seen in this state is lost
   Accum acc;
   acc.update_anchors = &next;
@@ -153,7 +153,7 @@ void ManipulationContact::visitContacts(const SimTK::State& s, Accum& acc) const
 
   // One contact: body A is pushed along n_G at P_G, body B the other way.
   // anchor: the stiction anchor's index (a block point on the floor or a static box), or −1.
-  const bool stiction = !lossless_ && cfg_.stiction_stiffness > 0;
+  const bool stiction = !lossless_ && stiction_enabled_ && cfg_.stiction_stiffness > 0;
   auto contact = [&](Kin& A, Kin& B, const Vec3& P_G, const Vec3& n_G, double delta, double k, int anchor = -1) {
     const Vec3 v = A.calcVelocity(P_G) - B.calcVelocity(P_G);
     const double vn = ~v * n_G;

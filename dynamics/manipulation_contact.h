@@ -96,6 +96,9 @@ class ManipulationContact : public SimTK::Force::Custom::Implementation {
   // anchors as they are, so call this after every integrator step; clearAnchors() at a reset.
   void updateAnchors(const SimTK::State& s);
   void clearAnchors();
+  // Stiction needs an owner that calls updateAnchors after every step (the scene does); off by default,
+  // so an element stepped by a plain TimeStepper keeps the regularized law everywhere.
+  void enableStiction(bool on) { stiction_enabled_ = on; }
 
   // Which static boxes take part (a task's obstacles); changing it changes the dynamics: re-initialize
   // the integrator afterwards (the scene does so in reset).
@@ -123,6 +126,7 @@ class ManipulationContact : public SimTK::Force::Custom::Implementation {
     SimTK::Vec3 a_G{0};
   };
   std::vector<Anchor> anchors_;
+  bool stiction_enabled_ = false;
 };
 
 }  // namespace skillspace::dynamics

@@ -114,6 +114,7 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
     contact = new ManipulationContact(matter, config.contact, arm.spheres, block.getMobilizedBodyIndex(), Vec3(h),
                                       boxes);
     contact->setLossless(config.lossless);
+    contact->enableStiction(true);  // advanceTo updates the anchors after every step
     SimTK::Force::Custom(forces, contact);
     for (const auto& t : tasks) {
       has_spring |= t.spring;
