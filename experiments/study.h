@@ -3,11 +3,13 @@
 // summary.md (and figures) from those CSVs alone.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,30 @@
 #include "reports/run_directory.h"
 
 namespace skillspace::experiments {
+
+// A counting semaphore over the units that may run at once when several studies share the cores (the
+// didactic suite runs its studies side by side): a unit runs only while it holds a slot.
+class JobSlots {
+ public:
+  explicit JobSlots(int slots) : free_(slots) {}
+  void acquire() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    freed_.wait(lock, [&] { return free_ > 0; });
+    --free_;
+  }
+  void release() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++free_;
+    }
+    freed_.notify_one();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable freed_;
+  int free_;
+};
 
 struct RunContext {
   std::filesystem::path dir;  // the run directory (exists, empty of earlier runs or --force)
@@ -24,6 +50,11 @@ struct RunContext {
   // threads > 1 each unit has its own `threads` actor threads, so the run uses up to jobs × threads.
   int jobs = 1;
   bool quiet = false;
+  // Shared by studies that run side by side (the suite): at most `jobs` units of all of them at once.
+  // Null: each study runs up to `jobs` units of its own.
+  std::shared_ptr<JobSlots> slots;
+  // The progress line: -1 redraws it on a terminal; 0 prints whole lines (the suite's concurrent studies).
+  int progress_tty = -1;
   // --resume: continue the run from its units/ checkpoints (experiments/unit_runner.h); false: a fresh run.
   bool resume = false;
   std::ostream* log = nullptr;         // where progress and notes go (stderr at the CLI); units write to it

@@ -87,9 +87,21 @@ int resolveJobs(int jobs) {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work) {
+void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work, JobSlots* slots) {
+  struct Held {  // a slot held while one unit runs
+    JobSlots* slots;
+    explicit Held(JobSlots* s) : slots(s) {
+      if (slots) slots->acquire();
+    }
+    ~Held() {
+      if (slots) slots->release();
+    }
+  };
   if (jobs <= 1 || n <= 1) {
-    for (std::size_t i = 0; i < n; ++i) work(i);
+    for (std::size_t i = 0; i < n; ++i) {
+      Held held(slots);
+      work(i);
+    }
     return;
   }
   Eigen::initParallel();  // Eigen's cache-size statics, before any worker uses Eigen
@@ -99,6 +111,7 @@ void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::s
   std::mutex first_mutex;
   auto worker = [&] {
     for (;;) {
+      Held held(slots);
       if (failed) return;
       const std::size_t i = next++;
       if (i >= n) return;
@@ -132,7 +145,7 @@ void RunProgress::set(std::size_t unit, std::int64_t done) {
   unit_done_[unit] = done;
   if (!progress_)
     progress_ = std::make_unique<reports::Progress>(label_ + (skipped_ > 0 ? " (resumed)" : ""), total_ - skipped_,
-                                                    quiet_, out_);
+                                                    quiet_, out_, tty_);
   progress_->set(done_ - skipped_);
 }
 
@@ -273,7 +286,7 @@ UnitRunner::UnitRunner(RunContext& ctx, std::string label, CsvSchema schema, std
                   for (const auto& u : units_) total += u.work;
                   return total;
                 }(),
-                ctx.quiet, *ctx.log),
+                ctx.quiet, *ctx.log, ctx.progress_tty),
       rows_(units_.size(), UnitRows(schema_)) {
   for (std::size_t u = 0; u < units_.size(); ++u) {
     const agent::Checkpoint* ck = saved(u);
@@ -299,12 +312,15 @@ void UnitRunner::run(const std::function<void(Unit&)>& work, const std::vector<s
   std::vector<std::size_t> todo;
   for (std::size_t u = 0; u < units_.size(); ++u)
     if (!isDone(u) && (which.empty() || std::find(which.begin(), which.end(), u) != which.end())) todo.push_back(u);
-  runUnitsInParallel(ctx_.jobs, todo.size(), [&](std::size_t k) {
-    Unit unit(*this, todo[k]);
-    work(unit);
-    store_.save(unit.name(), agent::Checkpoint{}, unit.rows(), true);
-    progress_.set(unit.index(), units_[unit.index()].work);
-  });
+  runUnitsInParallel(
+      ctx_.jobs, todo.size(),
+      [&](std::size_t k) {
+        Unit unit(*this, todo[k]);
+        work(unit);
+        store_.save(unit.name(), agent::Checkpoint{}, unit.rows(), true);
+        progress_.set(unit.index(), units_[unit.index()].work);
+      },
+      ctx_.slots.get());
 }
 
 void UnitRunner::writeCsvs() { writeUnitCsvs(ctx_.dir, schema_, rows_, ctx_.outputs); }

@@ -83,8 +83,10 @@ int resolveJobs(int jobs);
 
 // Runs work(i) for every i in [0, n), up to `jobs` at once in worker threads, started in index order
 // (jobs ≤ 1 or n ≤ 1: one after another on this thread). When one throws, no further unit is started, the
-// running ones finish, and the first exception is rethrown.
-void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work);
+// running ones finish, and the first exception is rethrown. With `slots`, each unit also holds one of them
+// while it runs (the suite's studies share the cores that way).
+void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work,
+                        JobSlots* slots = nullptr);
 
 // Progress of a run of units that may be resumed and may run several units at once (thread-safe): the
 // line shows the sum of the units' work. The work an earlier process did (finished units, a restored
@@ -92,8 +94,9 @@ void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::s
 // reports::Progress as is.
 class RunProgress {
  public:
-  RunProgress(std::string label, std::int64_t total, bool quiet, std::ostream& out)
-      : label_(std::move(label)), total_(total), quiet_(quiet), out_(out) {}
+  // tty: as reports::Progress's (-1: redraw on a terminal, 0: whole lines).
+  RunProgress(std::string label, std::int64_t total, bool quiet, std::ostream& out, int tty = -1)
+      : label_(std::move(label)), total_(total), quiet_(quiet), tty_(tty), out_(out) {}
   // Unit `unit` had done `done` of its work before this process; call before the units start (a later
   // skip counts as work of this process).
   void skip(std::size_t unit, std::int64_t done);
@@ -105,6 +108,7 @@ class RunProgress {
   std::string label_;
   std::int64_t total_, skipped_ = 0, done_ = 0;
   bool quiet_;
+  int tty_;
   std::ostream& out_;
   std::map<std::size_t, std::int64_t> unit_done_;
   std::unique_ptr<reports::Progress> progress_;

@@ -409,6 +409,42 @@ TEST(Resume, TheDidacticSuiteKeepsAFinishedStudyAndContinuesAnUnfinishedOne) {
   fs::remove_all(straight);
 }
 
+// With --jobs 2 the suite runs its unfinished studies side by side, sharing two unit slots
+// (experiments/study.h, JobSlots): each study gives the same run as on its own, and every log line comes
+// out whole (no line of one study broken by another's).
+TEST(Resume, TheSuiteRunsItsStudiesSideBySideWithTheSameResults) {
+  const fs::path suite = tempDir("suite_side"), mg = tempDir("suite_side_mg"), tg = tempDir("suite_side_tg");
+  fs::create_directories(suite);
+  skillspace::reports::writeFileAtomic(suite / "config.toml",
+                                       "study = \"didactic\"\nseeds = [0, 1]\nstudies = [\"multigoal\", \"two-goal\"]\n");
+  skillspace::reports::writeFileAtomic(suite / "manifest.json",
+                                       "{\"study\": \"didactic\", \"seeds\": [0, 1], \"threads\": 1, \"status\": \"running\"}\n");
+  for (const auto& [study, straight] : {std::pair{std::string("multigoal"), mg}, std::pair{std::string("two-goal"), tg}}) {
+    const std::string run = "run " + study + " --seeds 0-1" + kMultigoalBudget;
+    ASSERT_EQ(runSkillspace(run + " --out " + (suite / study).string(), stopAfter(1)).code, 3);
+    ASSERT_EQ(runSkillspace(run + " --out " + straight.string()).code, 0);
+  }
+  const Result r = runSkillspace("run --resume " + suite.string() + " --jobs 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expectSameRun(mg, suite / "multigoal");
+  expectSameRun(tg, suite / "two-goal");
+  // Every line is one study's or the suite's: it starts with a study's name (its progress and notes), or it
+  // is the CLI's note on the build or the path of the suite's summary.
+  std::istringstream lines(r.output);
+  int lines_seen = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty()) continue;
+    ++lines_seen;
+    const bool known = line.rfind("multigoal", 0) == 0 || line.rfind("two-goal", 0) == 0 || line.rfind("didactic", 0) == 0 ||
+                       line.rfind("skillspace: note:", 0) == 0 || line == (suite / "summary.md").string();
+    EXPECT_TRUE(known) << "a broken or unknown line: \"" << line << "\" in\n" << r.output;
+  }
+  EXPECT_GE(lines_seen, 4) << r.output;  // at least each study's start and end lines
+  fs::remove_all(suite);
+  fs::remove_all(mg);
+  fs::remove_all(tg);
+}
+
 // A study of the suite runs under the suite's provenance (experiments/unit_runner.h, runInDirectory), and
 // one that fails says so in its own manifest as well as in the suite's.
 TEST(Resume, ASuiteStudyCarriesTheSuiteProvenanceAndAFailedOneSaysFailed) {
