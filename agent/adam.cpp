@@ -1,6 +1,7 @@
 // Adam over a flat parameter vector (appendix A.7.2, Table 1: learning rate 1e-4). See adam.h.
 #include "agent/adam.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -33,15 +34,26 @@ void Adam<Scalar>::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector
   ++step_;
   const Scalar b1 = Scalar(config_.beta1);
   const Scalar b2 = Scalar(config_.beta2);
-  // m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²
-  m_.array() = b1 * m_.array() + (Scalar(1) - b1) * grads.array();
-  v_.array() = b2 * v_.array() + (Scalar(1) - b2) * grads.array().square();
-  // θ ← θ − lr m̂ / (sqrt(v̂) + ε), m̂ = m / (1−β1^t), v̂ = v / (1−β2^t)
   const double t = double(step_);
   const Scalar m_scale = Scalar(config_.learning_rate / (1.0 - std::pow(config_.beta1, t)));
   const Scalar v_scale = Scalar(1.0 / (1.0 - std::pow(config_.beta2, t)));
   const Scalar eps = Scalar(config_.epsilon);
-  params.array() -= m_scale * m_.array() / ((v_scale * v_.array()).sqrt() + eps);
+  // In blocks that stay in the L1 cache: the three passes over m, v and θ would otherwise each stream the
+  // whole vectors (91k floats per network set) from L2. The arithmetic per element is the same as one
+  // pass each, so the result is too.
+  constexpr Eigen::Index kBlock = 1024;
+  const Eigen::Index n = m_.size();
+  for (Eigen::Index i = 0; i < n; i += kBlock) {
+    const Eigen::Index len = std::min(kBlock, n - i);
+    auto m = m_.segment(i, len).array();
+    auto v = v_.segment(i, len).array();
+    const auto g = grads.segment(i, len).array();
+    // m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²
+    m = b1 * m + (Scalar(1) - b1) * g;
+    v = b2 * v + (Scalar(1) - b2) * g.square();
+    // θ ← θ − lr m̂ / (sqrt(v̂) + ε), m̂ = m / (1−β1^t), v̂ = v / (1−β2^t)
+    params.segment(i, len).array() -= m_scale * m / ((v_scale * v).sqrt() + eps);
+  }
 }
 
 template <typename Scalar>

@@ -511,10 +511,13 @@ void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, U
 
 template <typename Scalar>
 bool SkillLearnerT<Scalar>::applyGradients() {
+  // Σ 0·g is NaN exactly when some g is ±inf or NaN (and 0 otherwise): one vectorized pass, where
+  // allFinite() compares element by element.
+  auto all_finite = [](const auto& g) { return std::isfinite((g.array() * Scalar(0)).sum()); };
   const bool finite = std::isfinite(last_stats_.critic_loss) && std::isfinite(last_stats_.actor_objective) &&
-                      std::isfinite(last_stats_.inference_log_likelihood) && policy_.grads().allFinite() &&
-                      critic_.grads().allFinite() && (dz_ == 0 || embedding_.grads().allFinite()) &&
-                      (dz_ == 0 || inference_.grads().allFinite());
+                      std::isfinite(last_stats_.inference_log_likelihood) && all_finite(policy_.grads()) &&
+                      all_finite(critic_.grads()) && (dz_ == 0 || all_finite(embedding_.grads())) &&
+                      (dz_ == 0 || all_finite(inference_.grads()));
   if (finite) {
     critic_adam_.step(critic_.params(), critic_.grads());
     policy_adam_.step(policy_.params(), policy_.grads());
