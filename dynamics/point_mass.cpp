@@ -123,8 +123,10 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
     const double m = config.mass;
     SimTK::Body::Rigid body(SimTK::MassProperties(m, SimTK::Vec3(0), SimTK::UnitInertia(1)));
     mob = SimTK::MobilizedBody::Translation(matter.Ground(), SimTK::Transform(), body, SimTK::Transform());
-    // Held in the plane: q_z = 0.
-    SimTK::Constraint::ConstantCoordinate(mob, MobilizerQIndex(2), 0.0);
+    // In the plane without a constraint: no force acts along z (no gravity, the wall and the actions act on
+    // x and y only) and u_z starts at 0, so q_z stays 0 exactly. A ConstantCoordinate(q_z = 0) constraint
+    // made every realization solve for its multiplier (loop forward dynamics: half of a step's time) while
+    // giving the same x and y (tests/point_mass_test.cpp: closed forms and the CVODES cross-check).
     if (config.damping > 0)
       for (int i = 0; i < 2; ++i) SimTK::Force::MobilityLinearDamper(forces, mob, MobilizerUIndex(i), config.damping);
     if (config.wall_stiffness > 0)

@@ -1,6 +1,6 @@
 // The didactic point-mass world of the paper's section 6.1 and appendix A.6: a force-controlled body in
-// the plane, rewarded for being inside goal regions. Simbody model: one body on a Translation mobilizer,
-// its z coordinate held at 0 by a constraint, a bounded 2-D force (Force::DiscreteForces), linear
+// the plane, rewarded for being inside goal regions. Simbody model: one body on a Translation mobilizer
+// (its z coordinate stays 0: nothing acts along z), a bounded 2-D force (Force::DiscreteForces), linear
 // damping on x and y, and an optional soft arena wall (a stiff linear spring beyond |x|, |y| > arena).
 // Dynamics: m dv/dt = F − c v (+ wall force).
 //
