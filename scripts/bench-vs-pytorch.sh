@@ -28,12 +28,14 @@ if [[ ${#missing[@]} -gt 0 ]]; then
   [[ $(id -u) -eq 0 ]] || sudo=sudo
   alternatives=(libblas.so.3-$arch liblapack.so.3-$arch)
   declare -A before
-  for a in "${alternatives[@]}"; do before[$a]=$(readlink -f "/etc/alternatives/$a" 2>/dev/null || true); done
+  # the alternative chosen: one link level (readlink -f gives the file behind it, which update-alternatives
+  # does not know as an alternative)
+  for a in "${alternatives[@]}"; do before[$a]=$(readlink "/etc/alternatives/$a" 2>/dev/null || true); done
   echo "bench-vs-pytorch: installing ${missing[*]}" >&2
   $sudo apt-get update -q >/dev/null
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null
   for a in "${alternatives[@]}"; do
-    if [[ -n ${before[$a]} && $(readlink -f "/etc/alternatives/$a") != "${before[$a]}" ]]; then
+    if [[ -n ${before[$a]} && $(readlink "/etc/alternatives/$a") != "${before[$a]}" ]]; then
       $sudo update-alternatives --set "$a" "${before[$a]}" >/dev/null
       echo "bench-vs-pytorch: kept $a at ${before[$a]}" >&2
     fi
