@@ -252,7 +252,7 @@ TEST(BadInput, ReportOfAGarbledDidacticCsvThatOnlyAFigureReads) {
   const fs::path root = tempDir("garbled_didactic");
   ASSERT_EQ(run(kMultigoal + " --quiet --set 'variants=[\"gaussian\"]' --out run", root).code, 0);
   const fs::path csv = root / "run" / "trajectories.csv";
-  writeText(csv, readFile(csv) + "multigoal,gaussian,0,0,0,x,y,z,1,2,3\n");
+  writeText(csv, readFile(csv) + "multigoal,gaussian,0,0,0,x,y,1,2,3\n");  // z0, z1 not numbers
   const Result r = run("report run", root);
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("trajectories.csv:"), std::string::npos) << r.output;

@@ -211,10 +211,13 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
       {"coverage.csv", {"study", "variant", "seed", "goal", "fraction"}},
       {"trajectories.csv", {"study", "variant", "seed", "task", "rollout", "z0", "z1", "z2", "t", "x", "y"}}};
   for (const std::string study : {"multigoal", "duplicate-tasks", "two-goal"}) {
+    auto expected = files;
+    if (study == "multigoal")  // its z has 2 dimensions (experiments/configs/multigoal.toml), the others' 3
+      expected.back().second = {"study", "variant", "seed", "task", "rollout", "z0", "z1", "t", "x", "y"};
     const fs::path d = tempDir("study_" + study);
     const Result r = runSkillspace("run " + study + " --out " + d.string() + tiny);
     ASSERT_EQ(r.code, 0) << study << "\n" << r.output;
-    for (const auto& [file, header] : files) {
+    for (const auto& [file, header] : expected) {
       const auto t = skillspace::reports::readCsv(d / file);
       EXPECT_EQ(t.header, header) << study << " " << file;
       if (file != "kl.csv" || study != "multigoal") {
