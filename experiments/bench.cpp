@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <functional>
 #include <map>
-
 #include <thread>
 
 #include "agent/actor.h"
@@ -92,9 +91,10 @@ void benchDynamics(const BenchOptions& o, std::ostream& out) {
 }
 
 // Acting against learning on the main job's heaviest study (multigoal, its shipped config, Bernoulli
-// variant, seed 0): environment steps per second of 1 and 2 actor threads acting alone (each its own
-// Actor snapshot, environment clone and RNG, as the threaded Trainer's), and the deterministic Trainer's
-// time per environment step for the first `steps` steps (acting and the updates the replay ratio allows).
+// variant, seed 0): environment steps per second of the environment alone (random actions) and of 1 and 2
+// actor threads acting alone with the trained policy (each its own Actor snapshot, environment clone and
+// RNG, as the threaded Trainer's), and the deterministic Trainer's time per environment step for the
+// first `steps` steps (acting and the updates the replay ratio allows).
 // The actors' share of a run = (1 / one thread's steps per second) / the Trainer's time per step.
 void benchActors(const BenchOptions& o, std::ostream& out) {
   DidacticConfig c;
