@@ -125,6 +125,7 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
     reports::writeFileAtomic(dir / "summary.md", md);
     return {"summary.md"};
   }
+
  private:
   // One study of the suite into ctx.dir/<s>; returns its outputs (relative to its directory).
   std::vector<std::string> runStudy(const std::string& s, const RunContext& ctx, std::ostream& log) const {
@@ -167,7 +168,6 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
     if (!ctx.quiet) log << s << ": " << (dir / "summary.md").string() << " (" << m.wall_seconds << " s)\n";
     return m.outputs;
   }
-
 };
 
 }  // namespace

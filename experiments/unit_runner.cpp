@@ -111,10 +111,11 @@ void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::s
   std::mutex first_mutex;
   auto worker = [&] {
     for (;;) {
-      Held held(slots);
       if (failed) return;
       const std::size_t i = next++;
-      if (i >= n) return;
+      if (i >= n) return;  // without waiting for a slot: a study with no units left finishes at once
+      Held held(slots);
+      if (failed) return;
       try {
         work(i);
       } catch (...) {
