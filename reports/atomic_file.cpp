@@ -14,27 +14,20 @@
 namespace skillspace::reports {
 
 AtomicOfstream::AtomicOfstream(std::filesystem::path path, std::ios::openmode mode)
-    : path_(std::move(path)), tmp_(path_.string() + ".tmp") {
-  out_.open(tmp_, mode | std::ios::out | std::ios::trunc);
-  if (!out_) throw std::runtime_error("cannot write " + tmp_.string() + ": check that the directory exists and is writable");
+    : path_(std::move(path)), pending_(std::make_unique<PendingFile>(path_)) {
+  out_.open(pending_->path(), mode | std::ios::out | std::ios::trunc);
+  if (!out_) throw std::runtime_error("cannot write " + pending_->path().string() + " (for " + path_.string() +
+                                      "): check that the directory is writable");
 }
 
-AtomicOfstream::~AtomicOfstream() {
-  if (!committed_) {
-    out_.close();
-    std::error_code ec;
-    std::filesystem::remove(tmp_, ec);
-  }
-}
+AtomicOfstream::~AtomicOfstream() = default;  // out_ closes, then pending_ removes an uncommitted temporary
 
 void AtomicOfstream::commit() {
+  const std::string tmp = pending_->path().string();
   out_.flush();
-  if (!out_) throw std::runtime_error("writing " + tmp_.string() + " failed (disk full?)");
+  if (!out_) throw std::runtime_error("writing " + tmp + " (for " + path_.string() + ") failed (disk full?)");
   out_.close();
-  std::error_code ec;
-  std::filesystem::rename(tmp_, path_, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp_.string() + " to " + path_.string() + ": " + ec.message());
-  committed_ = true;
+  pending_->commit();
 }
 
 PendingFile::PendingFile(std::filesystem::path target) : target_(std::move(target)) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <cstdint>
 #include <fstream>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -27,8 +28,11 @@ struct UnreadableFileError : std::runtime_error {
 // path if it cannot be read.
 std::string readFile(const std::filesystem::path& path, std::uintmax_t max_bytes = kMaxReadBytes);
 
-// A stream to `path + ".tmp"` that becomes `path` on commit(); destroyed without commit, the
-// temporary is removed and `path` is untouched.
+class PendingFile;
+
+// A stream to a unique temporary beside `path` (a PendingFile: two writers of one path never share it, and
+// no file of the user's such as `path + ".tmp"` is touched) that becomes `path` on commit(); destroyed
+// without commit, the temporary is removed and `path` is untouched.
 class AtomicOfstream {
  public:
   explicit AtomicOfstream(std::filesystem::path path, std::ios::openmode mode = std::ios::out);
@@ -40,9 +44,9 @@ class AtomicOfstream {
   void commit();
 
  private:
-  std::filesystem::path path_, tmp_;
+  std::filesystem::path path_;
+  std::unique_ptr<PendingFile> pending_;  // declared before out_: the stream closes before the file is removed
   std::ofstream out_;
-  bool committed_ = false;
 };
 
 // A new, empty file with a unique hidden name beside `target` (".skillspace-XXXXXXXX.tmp" in target's

@@ -67,7 +67,9 @@ TEST(Csv, UnclosedWriterLeavesNoFileAndKeepsTheEarlierOne) {
   const CsvTable t = readCsv(d / "c.csv");
   ASSERT_EQ(t.rows.size(), 1u);
   EXPECT_EQ(t.rows[0][0], "1");
-  EXPECT_FALSE(fs::exists(d / "c.csv.tmp"));
+  std::vector<std::string> left;  // no temporary stays behind
+  for (const auto& e : fs::directory_iterator(d)) left.push_back(e.path().filename().string());
+  EXPECT_EQ(left, std::vector<std::string>{"c.csv"});
   fs::remove_all(d);
 }
 

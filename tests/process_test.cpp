@@ -100,6 +100,35 @@ TEST(PendingFile, ReplacesTheTargetOnlyOnCommit) {
   fs::remove_all(dir);
 }
 
+// writeFileAtomic and AtomicOfstream write through a unique temporary: a user's file named "<path>.tmp" is
+// not touched, two writers of one path at once do not share a temporary, and nothing is left behind.
+TEST(AtomicOfstream, TwoWritersOfOnePathDoNotShareATemporary) {
+  const fs::path dir = freshDir("atomic_two");
+  const fs::path target = dir / "summary.md";
+  writeFileAtomic(target.string() + ".tmp", "the user's own file");
+  {
+    AtomicOfstream a(target), b(target);
+    a.stream() << "from a";
+    b.stream() << "from b, longer";
+    a.commit();
+    EXPECT_EQ(readFile(target), "from a");
+    b.commit();
+  }
+  EXPECT_EQ(readFile(target), "from b, longer");
+  EXPECT_EQ(readFile(target.string() + ".tmp"), "the user's own file");
+  writeFileAtomic(target, "third");
+  EXPECT_EQ(readFile(target), "third");
+  EXPECT_EQ(listDir(dir), (std::vector<std::string>{"summary.md", "summary.md.tmp"}));
+  {
+    AtomicOfstream c(target);
+    c.stream() << "abandoned";
+  }
+  EXPECT_EQ(readFile(target), "third");
+  EXPECT_EQ(listDir(dir), (std::vector<std::string>{"summary.md", "summary.md.tmp"}));
+  EXPECT_THROW(AtomicOfstream(dir / "missing" / "x.md"), std::runtime_error);
+  fs::remove_all(dir);
+}
+
 using Gnuplot = test::WithGnuplot;
 
 // A figure in a directory named to break out of the shell quoting of the old `cd '<dir>' && gnuplot`.
