@@ -21,8 +21,9 @@ TEST(Transfer, NloptSearchReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
   const Pretrained& p = pretrained(kPretrainSteps);
   const auto l = loadSkillLearner(p.embedding);
   dynamics::PointMass four(pointMass("four-directions"));
-  // Task 0 only: the 40k-step pre-training (seed 1) learned task 0 (R_ref 9.4) but not task 2 (R_ref 0.0 —
-  // there the search trivially beats R_ref: it found 9.3), so task 2 says nothing about transfer.
+  // Task 0 only: the 40k-step pre-training (seed 1) learned task 0 (R_ref 9.4 then; 5.44 on build 5764d6c, where
+  // the search finds 15.1) but not task 2 (R_ref 0.0 — there the search trivially beats R_ref: it found 9.3),
+  // so task 2 says nothing about transfer.
   for (int k : {0}) {
     SCOPED_TRACE(k);
     const double r_ref = referenceReturn(*l, k, 100, 7 + k);
@@ -49,8 +50,12 @@ TEST(Transfer, NloptSearchReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
 }
 
 // Was DISABLED while the high-level learner acted on raw z (curve 2.80, 0.00, 6.87, 2.20, 0.00 at 0/2k/4k/6k/8k
-// steps against R_ref 9.37); with the action normalized to [-1, 1]^d (agent/transfer.h) the same budget ends
+// steps against R_ref 9.37); with the action normalized to [-1, 1]^d (agent/transfer.h) the same budget ended
 // at 13.1 (seed 5; seeds 6 and 7: 10.1 and 13.6; RESULTS.md, "High-level transfer").
+// FAILS on build 5764d6c (measured 2026-12-21; not bisected): the pre-training above now
+// gives R_ref 5.44 on task 0 (nlopt-search finds a z worth 15.1), and the high-level curve stays at 0.00 at
+// every evaluation, with hold_steps 1 and also with the shipped pointmass-transfer's hold_steps 10 (tried).
+// This pre-training is the old config (no prior_kl anchor); the studies' transfer uses the anchored one.
 TEST(TransferSlow, TheHighLevelPolicyReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
   const Pretrained& p = pretrained(kPretrainSteps);
   const auto l = loadSkillLearner(p.embedding);
