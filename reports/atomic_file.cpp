@@ -14,20 +14,19 @@
 namespace skillspace::reports {
 
 AtomicOfstream::AtomicOfstream(std::filesystem::path path, std::ios::openmode mode)
-    : path_(std::move(path)), pending_(std::make_unique<PendingFile>(path_)) {
-  out_.open(pending_->path(), mode | std::ios::out | std::ios::trunc);
-  if (!out_) throw std::runtime_error("cannot write " + pending_->path().string() + " (for " + path_.string() +
+    : path_(std::move(path)), pending_(path_) {
+  out_.open(pending_.path(), mode | std::ios::out | std::ios::trunc);
+  if (!out_) throw std::runtime_error("cannot write " + pending_.path().string() + " (for " + path_.string() +
                                       "): check that the directory is writable");
 }
 
 AtomicOfstream::~AtomicOfstream() = default;  // out_ closes, then pending_ removes an uncommitted temporary
 
 void AtomicOfstream::commit() {
-  const std::string tmp = pending_->path().string();
   out_.flush();
-  if (!out_) throw std::runtime_error("writing " + tmp + " (for " + path_.string() + ") failed (disk full?)");
+  if (!out_) throw std::runtime_error("writing " + pending_.path().string() + " (for " + path_.string() + ") failed (disk full?)");
   out_.close();
-  pending_->commit();
+  pending_.commit();
 }
 
 PendingFile::PendingFile(std::filesystem::path target) : target_(std::move(target)) {

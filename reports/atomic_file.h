@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <cstdint>
 #include <fstream>
-#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -28,29 +27,9 @@ struct UnreadableFileError : std::runtime_error {
 // path if it cannot be read.
 std::string readFile(const std::filesystem::path& path, std::uintmax_t max_bytes = kMaxReadBytes);
 
-class PendingFile;
-
-// A stream to a unique temporary beside `path` (a PendingFile: two writers of one path never share it, and
-// no file of the user's such as `path + ".tmp"` is touched) that becomes `path` on commit(); destroyed
-// without commit, the temporary is removed and `path` is untouched.
-class AtomicOfstream {
- public:
-  explicit AtomicOfstream(std::filesystem::path path, std::ios::openmode mode = std::ios::out);
-  ~AtomicOfstream();
-  AtomicOfstream(const AtomicOfstream&) = delete;
-  AtomicOfstream& operator=(const AtomicOfstream&) = delete;
-  std::ofstream& stream() { return out_; }
-  const std::filesystem::path& path() const { return path_; }
-  void commit();
-
- private:
-  std::filesystem::path path_;
-  std::unique_ptr<PendingFile> pending_;  // declared before out_: the stream closes before the file is removed
-  std::ofstream out_;
-};
-
 // A new, empty file with a unique hidden name beside `target` (".skillspace-XXXXXXXX.tmp" in target's
-// directory, X a letter or digit), for output that another writer fills (gnuplot: reports/gnuplot.h);
+// directory, X a letter or digit), for output that another writer fills (gnuplot: reports/gnuplot.h) or
+// that AtomicOfstream streams into;
 // commit() renames it onto `target`, replacing what was there in one step. Destroyed without commit, it
 // is removed and `target` is untouched. Its mode is that of a new file (0666 less the umask). Throws
 // std::runtime_error naming the directory when the file cannot be created.
@@ -67,6 +46,25 @@ class PendingFile {
  private:
   std::filesystem::path target_, tmp_;
   bool committed_ = false;
+};
+
+// A stream to a unique temporary beside `path` (a PendingFile: two writers of one path never share it, and
+// no file of the user's such as `path + ".tmp"` is touched) that becomes `path` on commit(); destroyed
+// without commit, the temporary is removed and `path` is untouched.
+class AtomicOfstream {
+ public:
+  explicit AtomicOfstream(std::filesystem::path path, std::ios::openmode mode = std::ios::out);
+  ~AtomicOfstream();
+  AtomicOfstream(const AtomicOfstream&) = delete;
+  AtomicOfstream& operator=(const AtomicOfstream&) = delete;
+  std::ofstream& stream() { return out_; }
+  const std::filesystem::path& path() const { return path_; }
+  void commit();
+
+ private:
+  std::filesystem::path path_;
+  PendingFile pending_;  // declared before out_: the stream closes before the file is removed
+  std::ofstream out_;
 };
 
 }  // namespace skillspace::reports

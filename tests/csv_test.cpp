@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "gnuplot_test_util.h"
 #include "reports/atomic_file.h"
 #include "reports/csv.h"
 #include "reports/run_directory.h"
@@ -67,9 +68,7 @@ TEST(Csv, UnclosedWriterLeavesNoFileAndKeepsTheEarlierOne) {
   const CsvTable t = readCsv(d / "c.csv");
   ASSERT_EQ(t.rows.size(), 1u);
   EXPECT_EQ(t.rows[0][0], "1");
-  std::vector<std::string> left;  // no temporary stays behind
-  for (const auto& e : fs::directory_iterator(d)) left.push_back(e.path().filename().string());
-  EXPECT_EQ(left, std::vector<std::string>{"c.csv"});
+  EXPECT_EQ(skillspace::test::listDir(d), std::vector<std::string>{"c.csv"});  // no temporary stays behind
   fs::remove_all(d);
 }
 
