@@ -119,6 +119,11 @@ struct InferenceConfig {
   int history = 3;            // H
   double log_std_min = -5.0;  // docs/DESIGN.md: [-5, 2]
   double log_std_max = 2.0;
+  // Standard deviation of Gaussian noise added to q's input [s^H; a], in the inputs' own units, wherever the
+  // learner evaluates q (the α2 reward and eq. 6), drawn afresh each update. 0: the paper's q. A positive
+  // value makes q a coarse observer: z must change behaviour by more than the noise to be inferred, instead
+  // of by action nuances that a noise-free q reads (experiments/RESULTS.md, "multigoal: what q reads").
+  double input_noise = 0.0;
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
@@ -126,6 +131,7 @@ struct InferenceConfig {
     v.field("history", history, 0, 100);
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);
+    v.field("input_noise", input_noise, 0.0, 1e3);
   }
   void validate() const {
     detail::requireHidden(hidden, "inference.hidden");

@@ -168,6 +168,13 @@ void SkillLearnerT<Scalar>::drawNoise(const ReplayBatch& batch, UpdateNoise<Scal
     if (bernoulli_) Bernoulli<Scalar>::sampleNoise(rng_, noise.eps_z);
     else DiagGaussian<Scalar>::sampleNoise(rng_, noise.eps_z);
   }
+  // drawn last and only when used, so that input_noise = 0 leaves every other draw where it was
+  if (dz_ > 0 && config_.inference.input_noise > 0) {
+    noise.eps_q.resize(inference_.inputSize(), BN);
+    DiagGaussian<Scalar>::sampleNoise(rng_, noise.eps_q);
+  } else {
+    noise.eps_q.resize(0, 0);
+  }
 }
 
 template <typename Scalar>
@@ -224,6 +231,11 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
     auto hist_in = inference_.inputBuffer(BN);  // [s^H; u]
     hist_in.topRows(batch.s_history.rows()) = batch.s_history.template cast<Scalar>();
     hist_in.bottomRows(A_) = u_;
+    if (config_.inference.input_noise > 0) {  // the coarse observer of inference.input_noise
+      SKILLSPACE_CHECK(noise.eps_q.rows() == hist_in.rows() && noise.eps_q.cols() == BN,
+                       "SkillLearner: eps_q must have q's input rows x BN columns");
+      hist_in += Scalar(config_.inference.input_noise) * noise.eps_q;
+    }
     inf_raw_ = inference_.forwardBuffered(BN);
     if (bernoulli_) {
       Bernoulli<Scalar>::logPmf(cond_b_, inf_raw_, row_a_);

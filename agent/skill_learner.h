@@ -62,6 +62,7 @@ struct UpdateNoise {
   Matrix eps_next;  // A × (M·BN): actions a' ~ π(·|s_{j+1}, z) for E_π Q'
   Matrix eps_a;     // A × BN: a = g_θ(s, z, ε_a) for the actor
   Matrix eps_z;     // d_z × BN: z = g_φ(t, ε_z) (Gaussian ε or logistic noise)
+  Matrix eps_q;     // q's input rows × BN: the inference.input_noise of q's input (empty when it is 0)
 };
 
 // The matrix-product FLOPs of one update by part (2 m n k per product; agent/README.md "Performance"): the

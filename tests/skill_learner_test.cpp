@@ -225,6 +225,39 @@ TEST(SkillLearner, MutualInformationRewardSubtractsAlpha2LogPFromTheAugmentedRew
   }
 }
 
+TEST(SkillLearnerGradients, InferenceLossWithInputNoiseMatchesFiniteDifferences) {
+  // inference.input_noise: q's input is [s^H; a] + σ ε_q with the update's fixed ε_q, so eq. 6 stays a
+  // smooth function of ψ that the central differences can check.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.inference.input_noise = 0.3; });
+    ASSERT_EQ(f.noise.eps_q.rows(), f.learner->inferenceNet().inputSize()) << family;
+    EXPECT_LE(gradientError(*f.learner, f.learner->inferenceNet(), Loss::kInference, f.batch, f.noise), 1e-5) << family;
+  }
+}
+
+TEST(SkillLearner, InferenceInputNoiseIsQsInputShiftedByTheDrawnNoise) {
+  // The learner with input_noise σ sees what a noise-free learner sees on a batch whose s^H and a are shifted
+  // by σ ε_q: the same log q and the same gradient into ψ (to the float rounding of the shifted batch).
+  // Without the noise (input_noise 0) nothing is drawn, and log q differs.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture a(family, "embedding", [](LearnerConfig& c) { c.inference.input_noise = 0.3; });
+    GradFixture b(family);
+    EXPECT_EQ(b.noise.eps_q.size(), 0) << family;
+    EXPECT_EQ(a.noise.eps_z, b.noise.eps_z) << family;  // drawn after the others: their draws are unchanged
+    const Eigen::MatrixXd shift = 0.3 * a.noise.eps_q;
+    const Eigen::Index hs = b.batch.s_history.rows();
+    const UpdateStats before = b.learner->computeGradients(b.batch, b.noise);
+    b.batch.s_history += shift.topRows(hs).cast<float>();
+    b.batch.u += shift.bottomRows(shift.rows() - hs).cast<float>();
+    const UpdateStats sa = a.learner->computeGradients(a.batch, a.noise);
+    const UpdateStats sb = b.learner->computeGradients(b.batch, b.noise);
+    EXPECT_GT(std::abs(sa.inference_log_likelihood - before.inference_log_likelihood), 1e-3) << family;
+    EXPECT_NEAR(sa.inference_log_likelihood, sb.inference_log_likelihood, 1e-5) << family;
+    const Eigen::VectorXd ga = a.learner->inferenceNet().grads(), gb = b.learner->inferenceNet().grads();
+    EXPECT_LE((ga - gb).cwiseAbs().maxCoeff(), 1e-5 * ga.cwiseAbs().maxCoeff()) << family;
+  }
+}
+
 TEST(LearnerConfig, Alpha2ScheduleGoesLinearlyFromItsStartToAlpha2) {
   LearnerConfig c;
   c.alpha2 = 0.1;
