@@ -124,6 +124,14 @@ struct InferenceConfig {
   // value makes q a coarse observer: z must change behaviour by more than the noise to be inferred, instead
   // of by action nuances that a noise-free q reads (experiments/RESULTS.md, "multigoal: what q reads").
   double input_noise = 0.0;
+  // The noise rises linearly from 0 to input_noise over the first input_noise_ramp_updates learner updates
+  // (0: input_noise from the first update), so that a noise-free q can first tell the skills apart.
+  int input_noise_ramp_updates = 0;
+  // The σ of input_noise after `updates` learner updates (the ramp above).
+  double inputNoiseAt(long long updates) const {
+    if (input_noise_ramp_updates <= 0 || updates >= input_noise_ramp_updates) return input_noise;
+    return input_noise * static_cast<double>(updates) / input_noise_ramp_updates;
+  }
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
@@ -132,6 +140,7 @@ struct InferenceConfig {
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);
     v.field("input_noise", input_noise, 0.0, 1e3);
+    v.field("input_noise_ramp_updates", input_noise_ramp_updates, 0, 1000000000);
   }
   void validate() const {
     detail::requireHidden(hidden, "inference.hidden");

@@ -234,7 +234,7 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
     if (config_.inference.input_noise > 0) {  // the coarse observer of inference.input_noise
       SKILLSPACE_CHECK(noise.eps_q.rows() == hist_in.rows() && noise.eps_q.cols() == BN,
                        "SkillLearner: eps_q must have q's input rows x BN columns");
-      hist_in += Scalar(config_.inference.input_noise) * noise.eps_q;
+      hist_in += Scalar(config_.inference.inputNoiseAt(updates_)) * noise.eps_q;
     }
     inf_raw_ = inference_.forwardBuffered(BN);
     if (bernoulli_) {

@@ -258,6 +258,35 @@ TEST(SkillLearner, InferenceInputNoiseIsQsInputShiftedByTheDrawnNoise) {
   }
 }
 
+TEST(LearnerConfig, InputNoiseRampGoesLinearlyFromZeroToInputNoise) {
+  InferenceConfig c;
+  c.input_noise = 0.2;
+  EXPECT_DOUBLE_EQ(c.inputNoiseAt(0), 0.2);  // no ramp: the full noise from the first update
+  c.input_noise_ramp_updates = 100;
+  EXPECT_DOUBLE_EQ(c.inputNoiseAt(0), 0.0);
+  EXPECT_DOUBLE_EQ(c.inputNoiseAt(25), 0.05);
+  EXPECT_DOUBLE_EQ(c.inputNoiseAt(100), 0.2);
+  EXPECT_DOUBLE_EQ(c.inputNoiseAt(1000), 0.2);
+}
+
+TEST(SkillLearner, RampedInputNoiseStartsAtZeroInTheUpdate) {
+  // At update 0 of a ramp q sees the noise-free input: log q equals the noise-free learner's on the same batch,
+  // while the unramped noise changes it.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture ramped(family, "embedding", [](LearnerConfig& c) {
+      c.inference.input_noise = 0.3;
+      c.inference.input_noise_ramp_updates = 10;
+    });
+    GradFixture full(family, "embedding", [](LearnerConfig& c) { c.inference.input_noise = 0.3; });
+    GradFixture none(family);
+    const double lr = ramped.learner->computeGradients(ramped.batch, ramped.noise).inference_log_likelihood;
+    const double lf = full.learner->computeGradients(full.batch, full.noise).inference_log_likelihood;
+    const double ln = none.learner->computeGradients(none.batch, none.noise).inference_log_likelihood;
+    EXPECT_EQ(lr, ln) << family;
+    EXPECT_GT(std::abs(lf - ln), 1e-3) << family;
+  }
+}
+
 TEST(LearnerConfig, Alpha2ScheduleGoesLinearlyFromItsStartToAlpha2) {
   LearnerConfig c;
   c.alpha2 = 0.1;
