@@ -12,6 +12,10 @@ using SimTK::Stage;
 using SimTK::Transform;
 using SimTK::Vec3;
 
+namespace {
+constexpr double kTableHalfX = 0.10;  // m, half the table's 20 cm depth along x (its width along y is 24 cm)
+}  // namespace
+
 const std::vector<std::string>& getSceneNames() {
   static const std::vector<std::string> names = {"spring-to-goal", "wall-to-goal", "push-to-goal", "lift",
                                                  "rail-lift",      "table-push",   "spring-wall",  "l-wall",
@@ -29,12 +33,22 @@ std::vector<std::string> getTaskSetScenes(const std::string& task_set) {
 }
 
 void SceneConfig::validate() const {
-  getTaskSetScenes(task_set);
   arm.validate();
   contact.validate();
   if (integrator == Integrator::kSemiExplicitEuler && physics_step > control_period)
     throw std::invalid_argument("env.physics_step must be <= env.control_period (" + std::to_string(control_period) +
                                 ") for the fixed-step integrator, got " + std::to_string(physics_step));
+  const auto scenes = getTaskSetScenes(task_set);
+  if (std::find(scenes.begin(), scenes.end(), "table-push") != scenes.end()) {
+    if (goal_radius >= table_spawn_half_width)
+      throw std::invalid_argument("env.goal_radius (" + std::to_string(goal_radius) +
+                                  ") must be below env.table_spawn_half_width (" + std::to_string(table_spawn_half_width) +
+                                  ") for table-push: the block spawns in that square outside the goal region");
+    if (table_spawn_half_width + block_half > kTableHalfX)
+      throw std::invalid_argument("env.table_spawn_half_width + env.block_half (" +
+                                  std::to_string(table_spawn_half_width + block_half) + ") must be at most " +
+                                  std::to_string(kTableHalfX) + " m, the table's half-depth, so the block spawns on it");
+  }
 }
 
 namespace {
@@ -178,7 +192,7 @@ struct ManipulationScene::Impl : SimbodyEnvironment::Simulation {
     const double h = c.block_half, cx = c.centre_x, cy = c.centre_y, wall_h = 0.04;
     const Vec3 start(cx, cy - 0.12, h), goal(cx, cy + 0.12, h);
     // The table: near edge 2 cm beyond the centre line's rail gap, 20 cm × 24 cm, top at table_height.
-    const double tx0 = c.rail_x + h + 0.005, tx1 = tx0 + 0.20;
+    const double tx0 = c.rail_x + h + 0.005, tx1 = tx0 + 2 * kTableHalfX;
     const Vec3 table_centre(0.5 * (tx0 + tx1), cy, 0.5 * c.table_height);
     const Vec3 table_half(0.5 * (tx1 - tx0), 0.12, 0.5 * c.table_height);
     const Vec3 table_top(table_centre[0], cy, c.table_height + h);
@@ -424,8 +438,15 @@ Eigen::VectorXd ManipulationScene::reset(int t, Rng& rng) {
     p = Vec3(m.config.centre_x + m.config.ring_radius * std::cos(a),
              m.config.centre_y + m.config.ring_radius * std::sin(a), tk.start[2]);
   } else if (tk.on_table) {
-    std::uniform_real_distribution<double> off(-0.06, 0.06);
-    p[0] += off(rng), p[1] += off(rng);
+    // Uniform on the square minus the goal disc (rejection; SceneConfig::validate keeps the disc inside the
+    // square, so at least 1 − π/4 of it is left). The goal is the table-top centre at the block's height.
+    const double w = m.config.table_spawn_half_width;
+    std::uniform_real_distribution<double> off(-w, w);
+    double dx = 0, dy = 0;
+    do {
+      dx = off(rng), dy = off(rng);
+    } while (std::hypot(dx, dy) <= m.config.goal_radius);
+    p[0] += dx, p[1] += dy;
   } else if (!tk.rail) {
     p[0] += sigma * n(rng), p[1] += sigma * n(rng);
   }

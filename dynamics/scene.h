@@ -73,6 +73,8 @@ struct SceneConfig {
   double rail_x = 0.45;           // m, the rail beside the table
   double start_noise = 0.01;      // m, std of the block's start; the arm's joints get start_noise rad
   double ring_radius = 0.18;      // m, l-wall and push-to-goal spawn ring around the centre
+  double table_spawn_half_width = 0.06;  // m, table-push: the block spawns in this square around the table-top
+                                         // centre, outside the goal region (validate: goal_radius below it)
   ArmConfig arm;
   ContactConfig contact;
 
@@ -104,6 +106,7 @@ struct SceneConfig {
     v.field("rail_x", rail_x, 0.2, 0.9);
     v.field("start_noise", start_noise, 0.0, 0.1);
     v.field("ring_radius", ring_radius, 0.0, 0.4);
+    v.field("table_spawn_half_width", table_spawn_half_width, 0.005, 0.2);
     arm.visit(v);
     contact.visit(v);
   }
@@ -137,7 +140,8 @@ class ManipulationScene final : public SimbodyEnvironment {
   ~ManipulationScene() override;
 
   // Starts task `task` with noise: start_noise (rad) on the arm's joints and, on the block, start_noise (m),
-  // a random angle on the spawn ring or a random place in the table's ±6 cm square (a rail's block: none).
+  // a random angle on the spawn ring, or (table-push) a random place in the table's ±table_spawn_half_width
+  // square outside the goal region, so that no episode starts solved (a rail's block: none).
   Eigen::VectorXd reset(int task, Rng& rng) override;
   std::unique_ptr<Environment> clone() const override;
   // Starts an episode with a given arm pose (u = 0) and block pose (at rest).

@@ -84,6 +84,51 @@ TEST(SceneTaskSets, PreTrainingPairsAndTransferScenesHaveTheRightTaskCounts) {
   EXPECT_THROW(getTaskSetScenes("nope"), std::invalid_argument);
 }
 
+// table-push: the block spawns on the table top in the ±table_spawn_half_width square around the goal (the
+// table-top centre) but outside the goal region, so no episode starts solved. Uniform on the whole square, as
+// before this check, about 55 % of the starts (π ρ² / (2w)², ρ = 5 cm, w = 6 cm) lay inside the goal.
+TEST(SceneReset, TablePushNeverStartsInsideTheGoalAndFillsTheSquareAroundIt) {
+  SceneConfig c;
+  c.task_set = "pretrain-rail-push";  // rail-lift (task 0), table-push (task 1)
+  ManipulationScene env(c);
+  const SimTK::Vec3 goal = env.getTask(1).goal;
+  Rng rng(7);
+  int quadrant[4] = {0, 0, 0, 0}, far = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::VectorXd o = env.reset(1, rng);
+    const Eigen::Vector3d p = o.segment<3>(kObsBlockPosition);
+    const double dx = p[0] - goal[0], dy = p[1] - goal[1];
+    EXPECT_GT(std::hypot(dx, dy), c.goal_radius) << "reset " << k;
+    EXPECT_FALSE(env.isSuccess(1, o)) << "reset " << k;
+    EXPECT_LE(std::max(std::abs(dx), std::abs(dy)), c.table_spawn_half_width + 1e-9) << "reset " << k;
+    EXPECT_NEAR(p[2], goal[2], 1e-6) << "reset " << k;  // on the table top
+    ++quadrant[(dx > 0) + 2 * (dy > 0)];
+    far += std::hypot(dx, dy) > 0.5 * (c.goal_radius + std::sqrt(2.0) * c.table_spawn_half_width);
+  }
+  for (int q = 0; q < 4; ++q) EXPECT_GT(quadrant[q], 20) << "quadrant " << q;
+  EXPECT_GT(far, 10);  // the corners of the square are reached, not only a ring just outside the goal
+}
+
+TEST(SceneConfigCheck, TablePushSpawnSquareMustLeaveRoomOutsideTheGoalAndStayOnTheTable) {
+  SceneConfig c;
+  c.task_set = "table-push";
+  c.goal_radius = 0.07;  // the spawn square (±6 cm) lies inside the goal disc but for its corners
+  try {
+    c.validate();
+    FAIL() << "a goal wider than the spawn square was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("env.table_spawn_half_width"), std::string::npos) << e.what();
+  }
+  c.goal_radius = 0.05;
+  c.table_spawn_half_width = 0.09;  // with the 2.5 cm half-block, over the table's 10 cm half-depth
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c.table_spawn_half_width = 0.06;
+  EXPECT_NO_THROW(c.validate());
+  c.task_set = "push-to-goal";  // no table: the spawn square is not used
+  c.goal_radius = 0.07;
+  EXPECT_NO_THROW(c.validate());
+}
+
 TEST(SceneEnergy, LosslessVariantConservesEnergy) {
   SceneConfig c;
   c.task_set = "push-to-goal";
