@@ -12,7 +12,10 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <sstream>
+
+#include "reports/atomic_file.h"
 
 namespace skillspace::agent {
 namespace {
@@ -58,7 +61,7 @@ U getLE(const char* p) {
 template <typename Scalar>
 using Bits = std::conditional_t<sizeof(Scalar) == 4, std::uint32_t, std::uint64_t>;
 
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
+std::string inQuotes(const std::string& s) { return "'" + s + "'"; }
 
 std::string errnoText() { return std::strerror(errno); }
 
@@ -81,7 +84,7 @@ std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc) {
 }
 
 void Checkpoint::fail(const std::string& what) const {
-  throw CheckpointError("checkpoint " + quoted(source_) + ": " + what);
+  throw CheckpointError("checkpoint " + inQuotes(source_) + ": " + what);
 }
 
 std::vector<std::string> Checkpoint::sectionNames() const {
@@ -100,9 +103,9 @@ void Checkpoint::put(const std::string& name, std::uint8_t type, std::string blo
 const Checkpoint::Section& Checkpoint::find(const std::string& name, std::uint8_t type,
                                             const char* type_name) const {
   auto it = sections_.find(name);
-  if (it == sections_.end()) fail("missing section " + quoted(name));
+  if (it == sections_.end()) fail("missing section " + inQuotes(name));
   if (it->second.type != type)
-    fail("section " + quoted(name) + " holds " + typeName(it->second.type) + ", asked for " + type_name);
+    fail("section " + inQuotes(name) + " holds " + typeName(it->second.type) + ", asked for " + type_name);
   return it->second;
 }
 
@@ -130,7 +133,7 @@ void Checkpoint::putDense(const std::string& name, const Scalar* data, Eigen::In
     for (Eigen::Index i = 0; i < n; ++i)
       if (!std::isfinite(data[i]))
         fail("refusing to write non-finite value " + std::to_string(data[i]) + " at index " +
-             std::to_string(i) + " of section " + quoted(name) + " (" + std::to_string(rows) + " x " +
+             std::to_string(i) + " of section " + inQuotes(name) + " (" + std::to_string(rows) + " x " +
              std::to_string(cols) + ")");
   }
   std::string blob;
@@ -171,7 +174,7 @@ const std::string& Checkpoint::getBytes(const std::string& name) const { return 
 
 std::int64_t Checkpoint::getInt(const std::string& name) const {
   const std::string& blob = find(name, kInt64, "int64").blob;
-  if (blob.size() != 8) fail("section " + quoted(name) + " is malformed (int64 of " + std::to_string(blob.size()) + " bytes)");
+  if (blob.size() != 8) fail("section " + inQuotes(name) + " is malformed (int64 of " + std::to_string(blob.size()) + " bytes)");
   return static_cast<std::int64_t>(getLE<std::uint64_t>(blob.data()));
 }
 
@@ -181,23 +184,23 @@ void Checkpoint::getRng(const std::string& name, std::mt19937_64& rng) const {
   std::istringstream in(find(name, kRng, "rng").blob);
   std::mt19937_64 restored;
   in >> restored;
-  if (!in) fail("section " + quoted(name) + " does not hold a valid std::mt19937_64 state");
+  if (!in) fail("section " + inQuotes(name) + " does not hold a valid std::mt19937_64 state");
   rng = restored;
 }
 
 void Checkpoint::denseShape(const std::string& name, Eigen::Index& rows, Eigen::Index& cols) const {
   auto it = sections_.find(name);
-  if (it == sections_.end()) fail("missing section " + quoted(name));
+  if (it == sections_.end()) fail("missing section " + inQuotes(name));
   const Section& s = it->second;
   if (s.type != kFloat && s.type != kDouble)
-    fail("section " + quoted(name) + " holds " + typeName(s.type) + ", asked for a matrix");
-  if (s.blob.size() < 16) fail("section " + quoted(name) + " is malformed (no shape)");
+    fail("section " + inQuotes(name) + " holds " + typeName(s.type) + ", asked for a matrix");
+  if (s.blob.size() < 16) fail("section " + inQuotes(name) + " is malformed (no shape)");
   const std::uint64_t r = getLE<std::uint64_t>(s.blob.data());
   const std::uint64_t c = getLE<std::uint64_t>(s.blob.data() + 8);
   const std::uint64_t scalar = s.type == kFloat ? 4 : 8;
   const std::uint64_t limit = std::numeric_limits<std::uint32_t>::max();
   if (r > limit || c > limit || s.blob.size() != 16 + r * c * scalar)
-    fail("section " + quoted(name) + " is malformed (" + std::to_string(r) + " x " + std::to_string(c) +
+    fail("section " + inQuotes(name) + " is malformed (" + std::to_string(r) + " x " + std::to_string(c) +
          " does not match its " + std::to_string(s.blob.size()) + " bytes)");
   rows = static_cast<Eigen::Index>(r);
   cols = static_cast<Eigen::Index>(c);
@@ -222,7 +225,7 @@ template <typename Scalar>
 Eigen::Matrix<Scalar, Eigen::Dynamic, 1> Checkpoint::getVector(const std::string& name) const {
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> m = getMatrix<Scalar>(name);
   if (m.cols() != 1)
-    fail("section " + quoted(name) + " is a " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
+    fail("section " + inQuotes(name) + " is a " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
          " matrix, asked for a vector");
   return m.col(0);
 }
@@ -239,7 +242,7 @@ void Checkpoint::requireShape(const std::string& name, Eigen::Index rows, Eigen:
   if (r != rows || c != cols)
     fail(what + " is " + std::to_string(r) + " x " + std::to_string(c) + " in the checkpoint, expected " +
          std::to_string(rows) + " x " + std::to_string(cols) + (detail.empty() ? "" : " " + detail) +
-         " (section " + quoted(name) + ")");
+         " (section " + inQuotes(name) + ")");
 }
 
 void Checkpoint::requireInt(const std::string& name, std::int64_t expected, const std::string& what,
@@ -247,7 +250,7 @@ void Checkpoint::requireInt(const std::string& name, std::int64_t expected, cons
   const std::int64_t found = getInt(name);
   if (found != expected)
     fail(what + " is " + std::to_string(found) + " in the checkpoint, expected " + std::to_string(expected) +
-         (detail.empty() ? "" : " " + detail) + " (section " + quoted(name) + ")");
+         (detail.empty() ? "" : " " + detail) + " (section " + inQuotes(name) + ")");
 }
 
 // --- file image ---
@@ -313,8 +316,8 @@ Checkpoint Checkpoint::parse(const std::string& image, const std::string& source
     pos += name_size;
     const std::uint64_t blob_size = getLE<std::uint64_t>(image.data() + pos);
     pos += 8;
-    if (blob_size < 1 || blob_size > end - pos) ck.fail("malformed section " + quoted(name));
-    if (ck.sections_.count(name)) ck.fail("duplicate section " + quoted(name));
+    if (blob_size < 1 || blob_size > end - pos) ck.fail("malformed section " + inQuotes(name));
+    if (ck.sections_.count(name)) ck.fail("duplicate section " + inQuotes(name));
     Section s;
     s.type = static_cast<std::uint8_t>(image[pos]);
     s.blob = image.substr(pos + 1, blob_size - 1);
@@ -327,16 +330,23 @@ Checkpoint Checkpoint::parse(const std::string& image, const std::string& source
 
 void Checkpoint::write(const std::string& path) const {
   const std::string image = serialize();
-  const std::string tmp = path + ".tmp";
+  // A unique hidden temporary beside `path` (reports::PendingFile: O_EXCL, removed unless committed), so two
+  // writers of one path never share it and a user's own "<path>.tmp" is never touched.
+  std::unique_ptr<reports::PendingFile> pending;
+  try {
+    pending = std::make_unique<reports::PendingFile>(path);
+  } catch (const std::exception& e) {
+    throw CheckpointError("checkpoint " + inQuotes(path) + ": " + e.what() + " (the previous checkpoint, if any, is unchanged)");
+  }
+  const std::string tmp = pending->path().string();
   auto failWrite = [&](const std::string& what, int fd) {
     const std::string reason = errnoText();
     if (fd >= 0) ::close(fd);
-    ::unlink(tmp.c_str());
-    throw CheckpointError("checkpoint " + quoted(path) + ": " + what + " " + quoted(tmp) + " failed: " + reason +
+    throw CheckpointError("checkpoint " + inQuotes(path) + ": " + what + " " + inQuotes(tmp) + " failed: " + reason +
                           " (the previous checkpoint, if any, is unchanged)");
   };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) failWrite("creating", -1);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
+  if (fd < 0) failWrite("opening", -1);
   std::size_t done = 0;
   while (done < image.size()) {
     const ssize_t n = ::write(fd, image.data() + done, image.size() - done);
@@ -348,7 +358,11 @@ void Checkpoint::write(const std::string& path) const {
   }
   if (::fsync(fd) != 0) failWrite("syncing", fd);
   if (::close(fd) != 0) failWrite("closing", -1);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) failWrite("renaming", -1);
+  try {
+    pending->commit();
+  } catch (const std::exception& e) {
+    throw CheckpointError("checkpoint " + inQuotes(path) + ": " + e.what() + " (the previous checkpoint, if any, is unchanged)");
+  }
   // Make the rename itself durable; a failure here is not an error (the data is in place).
   const std::size_t slash = path.find_last_of('/');
   const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
@@ -363,13 +377,13 @@ Checkpoint Checkpoint::read(const std::string& path) {
   {  // only a regular file: a FIFO would block the reader, a device (/dev/zero) never end
     struct stat st {};
     if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-      throw CheckpointError("checkpoint " + quoted(path) + ": not a regular file");
+      throw CheckpointError("checkpoint " + inQuotes(path) + ": not a regular file");
   }
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw CheckpointError("checkpoint " + quoted(path) + ": cannot open: " + errnoText());
+  if (!in) throw CheckpointError("checkpoint " + inQuotes(path) + ": cannot open: " + errnoText());
   std::ostringstream buffer;
   buffer << in.rdbuf();
-  if (in.bad()) throw CheckpointError("checkpoint " + quoted(path) + ": read error");
+  if (in.bad()) throw CheckpointError("checkpoint " + inQuotes(path) + ": read error");
   return parse(buffer.str(), path);
 }
 

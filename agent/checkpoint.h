@@ -10,11 +10,11 @@
 // A blob starts with a one-byte type tag (bytes, int64, string, rng, float/double matrix); a matrix blob
 // then holds rows, cols (i64) and the entries column-major, so its shape can be checked without decoding.
 //
-// Writing is atomic: the whole file is built in memory, written to "<path>.tmp" in the same directory,
+// Writing is atomic: the whole file is built in memory, written to a unique hidden temporary in the same
+// directory (reports::PendingFile, ".skillspace-XXXXXXXX.tmp"; a user's own "<path>.tmp" is never touched),
 // flushed, fsync'ed, renamed over <path>, and the directory is fsync'ed. A crash before the rename leaves
-// the previous checkpoint as it was (a stale "<path>.tmp" is ignored by read() and replaced by the next
-// write). A failed write removes its temporary file and never touches <path>. Reading never modifies
-// anything on disk.
+// the previous checkpoint as it was (the stale temporary is ignored by read()). A failed write removes its
+// temporary file and never touches <path>. Reading never modifies anything on disk.
 //
 // Usage:
 //   Checkpoint ck;

@@ -163,7 +163,7 @@ RunUnits::RunUnits(const fs::path& run_dir, bool resume, std::string config)
     throw ConfigError("--resume: " + dir_.string() + " is not a directory (it holds the units' checkpoints); remove it " +
                       "to rerun every unit from the start, or rerun the whole study with --force");
   for (const auto& entry : fs::directory_iterator(dir_)) {
-    if (entry.path().extension() != ".ckpt") continue;  // a stale "<unit>.ckpt.tmp" of a crash is ignored
+    if (entry.path().extension() != ".ckpt") continue;  // a crash's stale temporary (".skillspace-XXXXXXXX.tmp") is ignored
     const std::string fix = "; the file is left as it is: delete " + entry.path().string() +
                             " to rerun its unit from the start, or rerun the whole study with --force";
     try {

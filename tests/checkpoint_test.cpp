@@ -3,9 +3,12 @@
 #include "agent/checkpoint.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -252,22 +255,46 @@ TEST_F(CheckpointFiles, FailedReadOverAnExistingCheckpointLeavesItAsItWas) {
   EXPECT_EQ(readBytes(path), image);
 }
 
+// The names in a directory, sorted (hidden temporaries included).
+std::vector<std::string> listNames(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 TEST_F(CheckpointFiles, FailedWriteLeavesThePreviousCheckpointAndNoTemporaryFile) {
   const fs::path path = dir_ / "ck.bin";
   sampleCheckpoint().write(path.string());
   const std::string image = readBytes(path);
-  // The temporary name is occupied by a directory, so creating it fails.
-  fs::create_directory(path.string() + ".tmp");
-  Checkpoint next;
+  Checkpoint next = sampleCheckpoint();
   next.putInt("updates", 2);
-  try {
-    next.write(path.string());
-    FAIL();
-  } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("unchanged"), std::string::npos) << e.what();
+  // Writing fails part-way: the file size limit (EFBIG, even for root) is below the checkpoint's size.
+  {
+    struct rlimit old_limit {};
+    ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+    struct rlimit small = old_limit;
+    small.rlim_cur = 64;
+    void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+    std::string what;
+    try {
+      next.write(path.string());
+    } catch (const CheckpointError& e) {
+      what = e.what();
+    }
+    ::setrlimit(RLIMIT_FSIZE, &old_limit);
+    std::signal(SIGXFSZ, old_handler);
+    EXPECT_NE(what.find("writing"), std::string::npos) << "no error, or the wrong one: " << what;
+    EXPECT_NE(what.find("unchanged"), std::string::npos) << what;
   }
   EXPECT_EQ(readBytes(path), image);
-  fs::remove(path.string() + ".tmp");
+  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{"ck.bin"}));  // the temporary was removed
+  // The rename fails (the target is a directory): no temporary is left either.
+  const fs::path blocked = dir_ / "blocked.bin";
+  fs::create_directories(blocked / "inside");
+  EXPECT_THROW(next.write(blocked.string()), CheckpointError);
+  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{"blocked.bin", "ck.bin"}));
   // A write into a directory that does not exist fails cleanly too.
   EXPECT_THROW(next.write((dir_ / "no" / "such" / "dir" / "ck.bin").string()), CheckpointError);
 }
@@ -282,15 +309,18 @@ TEST_F(CheckpointFiles, CrashBetweenWriteAndRenameLeavesThePreviousCheckpointVal
   Checkpoint second = sampleCheckpoint();
   second.putInt("updates", 99);
   const std::string next = second.serialize();
-  writeBytes(path.string() + ".tmp", next.substr(0, next.size() / 2));
+  writeBytes(dir_ / ".skillspace-crashed0.tmp", next.substr(0, next.size() / 2));
+  // A file of the user's with the name the old writer used for its temporary.
+  writeBytes(path.string() + ".tmp", "the user's own file");
 
   EXPECT_EQ(readBytes(path), image);
   const Checkpoint resumed = Checkpoint::read(path.string());
   EXPECT_EQ(resumed.getInt("updates"), -1234567890123LL);
-  // The next write replaces the stale temporary file and leaves none behind.
+  // The next write succeeds beside the stale temporary and leaves no temporary of its own.
   second.write(path.string());
-  EXPECT_FALSE(fs::exists(path.string() + ".tmp"));
   EXPECT_EQ(Checkpoint::read(path.string()).getInt("updates"), 99);
+  EXPECT_EQ(readBytes(path.string() + ".tmp"), "the user's own file");
+  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{".skillspace-crashed0.tmp", "ck.bin", "ck.bin.tmp"}));
 }
 
 TEST_F(CheckpointFiles, OverwriteReplacesTheWholeFile) {
