@@ -116,9 +116,11 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
 
   bool first_reached = false;
   bool first_paid = false;
+  bool cone = false;  // goal_reward_profile == "cone"
 
   explicit Impl(const PointMassConfig& c) : config(c) {
     config.validate();
+    cone = config.goal_reward_profile == "cone";
     layout = makeTaskLayout(config);
     const double m = config.mass;
     SimTK::Body::Rigid body(SimTK::MassProperties(m, SimTK::Vec3(0), SimTK::UnitInertia(1)));
@@ -171,12 +173,27 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
     return std::hypot(p.x() - g.x, p.y() - g.y) <= config.goal_radius;
   }
 
+  // The reward of one goal region at p: 0 outside it; inside, goal_reward (flat) or goal_reward (1 − d/ρ) (cone).
+  double goalReward(int goal, const Eigen::Vector2d& p) const {
+    if (!inside(goal, p)) return 0.0;
+    if (!cone) return config.goal_reward;
+    const Goal& g = layout.goals[goal];
+    return config.goal_reward * (1.0 - std::hypot(p.x() - g.x, p.y() - g.y) / config.goal_radius);
+  }
+
   double calcReward(int task, const Eigen::Vector2d& p, bool first) const {
     const auto& goals = layout.rewarding.at(task);
-    if (layout.sequence) return first && inside(goals[1], p) ? config.goal_reward : 0.0;
+    if (layout.sequence) return first ? goalReward(goals[1], p) : 0.0;
+    // Goals that overlap pay the best of them, not their sum.
+    double r = 0.0;
+    bool any = false;
     for (int g : goals)
-      if (inside(g, p)) return config.goal_reward;
-    return 0.0;
+      if (inside(g, p)) {
+        const double rg = goalReward(g, p);
+        r = any ? std::max(r, rg) : rg;
+        any = true;
+      }
+    return r;
   }
 
   // SimbodyEnvironment::Simulation: the force is a DiscreteForces input on x and y.

@@ -47,6 +47,11 @@ struct PointMassConfig {
   int sequence_second = 1;
   double sequence_first_reward = 1.0;  // paid once, on first entering the first goal
   double goal_reward = 1.0;       // per step inside a rewarding goal region
+  // How the reward varies inside a goal region (d = distance to the goal's centre, ρ = goal_radius):
+  //   "flat": goal_reward for d ≤ ρ;   "cone": goal_reward (1 − d/ρ) for d ≤ ρ, highest at the centre.
+  // Outside every rewarding goal the reward is 0 either way (the paper's Fig. 2 and 5 draw reward contours
+  // inside the goal regions and none outside).
+  std::string goal_reward_profile = "flat";
   double arena_half_width = 1.5;  // m; the soft wall acts beyond it
   double wall_stiffness = 100.0;  // N/m; 0 disables the wall
   double start_noise = 0.01;      // m, std of the start position
@@ -71,6 +76,7 @@ struct PointMassConfig {
     v.field("sequence_second", sequence_second, 0, 63);
     v.field("sequence_first_reward", sequence_first_reward, -1e6, 1e6);
     v.field("goal_reward", goal_reward, -1e6, 1e6);
+    v.field("goal_reward_profile", goal_reward_profile, {"flat", "cone"});
     v.field("arena_half_width", arena_half_width, 1e-3, 1e6);
     v.field("wall_stiffness", wall_stiffness, 0.0, 1e9);
     v.field("start_noise", start_noise, 0.0, 10.0);

@@ -159,6 +159,39 @@ TEST(PointMass, MultigoalRewardsAllFourGoals) {
   EXPECT_EQ(env.calcReward(0, {d, d}, false), 0.0);
 }
 
+// goal_reward_profile = "cone": goal_reward (1 − d/ρ) inside a goal, 0 outside; the step pays the same.
+TEST(PointMass, ConeRewardFallsLinearlyFromTheGoalCentreToItsEdge) {
+  PointMassConfig c;
+  c.goal_reward_profile = "cone";
+  c.goal_reward = 2.0;
+  PointMass env(c);
+  const double d = c.goal_distance, rho = c.goal_radius;
+  for (const Eigen::Vector2d g : {Eigen::Vector2d(d, 0), Eigen::Vector2d(0, d), Eigen::Vector2d(-d, 0), Eigen::Vector2d(0, -d)}) {
+    EXPECT_DOUBLE_EQ(env.calcReward(0, g, false), 2.0);
+    for (double f : {0.25, 0.5, 0.9}) {
+      const Eigen::Vector2d off = g + f * rho * Eigen::Vector2d(0.6, -0.8);
+      EXPECT_NEAR(env.calcReward(0, off, false), 2.0 * (1.0 - f), 1e-12) << "at " << f << " of the radius";
+    }
+    EXPECT_EQ(env.calcReward(0, g + 1.01 * rho * Eigen::Vector2d(1, 0), false), 0.0);
+  }
+  EXPECT_EQ(env.calcReward(0, {0, 0}, false), 0.0);
+  // The step's reward is the cone's at the new position.
+  env.resetTo(0, {d + 0.5 * rho, 0}, {0, 0});
+  const auto r = env.step(Eigen::Vector2d::Zero());
+  EXPECT_NEAR(r.reward, env.calcReward(0, r.observation.head<2>(), false), 1e-12);
+  EXPECT_GT(r.reward, 0.0);
+  EXPECT_LT(r.reward, 2.0);
+  // The sequence task's second goal pays the cone too.
+  PointMassConfig sc = c;
+  sc.task_set = "sequence";
+  PointMass seq(sc);
+  EXPECT_NEAR(seq.calcReward(0, {0.5 * rho, d}, true), 2.0 * 0.5, 1e-12);
+  // The flat profile (the default) pays goal_reward anywhere inside.
+  c.goal_reward_profile = "flat";
+  PointMass flat(c);
+  EXPECT_EQ(flat.calcReward(0, {d + 0.9 * rho, 0}, false), 2.0);
+}
+
 TEST(PointMass, SequencePaysTheSecondGoalOnlyAfterTheFirst) {
   PointMassConfig c;
   c.task_set = "sequence";
