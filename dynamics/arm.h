@@ -39,7 +39,10 @@ struct ArmConfig {
   std::vector<double> limits_upper_deg = {170, 133, 161, 170, 170, 170, 75, 75, 75};
   std::vector<double> damping = {0.5, 0.5, 0.5, 0.1, 0.1, 0.1, 0.01, 0.01, 0.01};  // N m s/rad
   double stop_stiffness = 100.0;  // N m/rad
-  double stop_dissipation = 0.05; // s/rad (Hunt–Crossley d; k δ d / I_finger bounds the fixed step)
+  // s/rad (Hunt–Crossley d). The stop's damping k δ d grows with the penetration δ, and k δ d dt / I must stay
+  // below 2 for the fixed step: with d = 0.05 torques at their limits (bang-bang) failed every episode of every
+  // scene at 1 ms, with 0.02 about 1 in 10, with 0.01 none (dynamics/README.md, "Joint stops").
+  double stop_dissipation = 0.01;
 
   template <class V>
   void visit(V& v) {
