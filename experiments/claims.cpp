@@ -1,6 +1,7 @@
 #include "experiments/claims.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -194,6 +195,40 @@ std::map<std::string, double> goalsCoveredPerSeed(const fs::path& dir, const std
     if (num(r[cg]) >= 0 && num(r[cf]) >= min_fraction) k += 1;
   }
   return n;
+}
+
+std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
+    const fs::path& dir, const std::string& variant, const std::vector<std::array<double, 2>>& goals, double radius) {
+  const auto tr = reports::readCsv(dir / "trajectories.csv");
+  const auto cv = tr.column("variant"), cs = tr.column("seed"), cr = tr.column("rollout"), ct = tr.column("t"),
+             cx = tr.column("x"), cy = tr.column("y");
+  std::vector<std::size_t> cz;
+  for (std::size_t i = 0; i < tr.header.size(); ++i)
+    if (tr.header[i].size() > 1 && tr.header[i][0] == 'z' && std::isdigit(static_cast<unsigned char>(tr.header[i][1])))
+      cz.push_back(i);
+  // (seed, rollout) -> the row of its last step
+  std::map<std::pair<std::string, long long>, std::pair<double, std::size_t>> last;
+  for (std::size_t k = 0; k < tr.rows.size(); ++k) {
+    const auto& r = tr.rows[k];
+    if (r[cv] != variant) continue;
+    auto key = std::make_pair(r[cs], static_cast<long long>(num(r[cr])));
+    const double t = num(r[ct]);
+    auto it = last.find(key);
+    if (it == last.end() || t > it->second.first) last[key] = {t, k};
+  }
+  std::map<std::string, std::map<std::string, std::map<int, int>>> out;
+  for (const auto& [key, tk] : last) {
+    const auto& r = tr.rows[tk.second];
+    std::string code;
+    for (std::size_t i = 0; i < cz.size(); ++i)
+      code += (i ? "," : "") + std::to_string(static_cast<long long>(std::lround(num(r[cz[i]]))));
+    const double x = num(r[cx]), y = num(r[cy]);
+    int goal = -1;
+    for (std::size_t g = 0; g < goals.size() && goal < 0; ++g)
+      if (std::hypot(x - goals[g][0], y - goals[g][1]) <= radius) goal = static_cast<int>(g);
+    ++out[key.first][code][goal];
+  }
+  return out;
 }
 
 std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const fs::path& dir) {

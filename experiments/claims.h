@@ -6,6 +6,7 @@
 // To add a claim: one row in paperClaims() (experiments/claims.cpp) with its metric; nothing else.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -51,6 +52,13 @@ std::string paperValue(const std::string& study, const std::string& variant, con
 // (coverage.csv). Seeds that covered none count 0.
 std::map<std::string, double> goalsCoveredPerSeed(const std::filesystem::path& dir, const std::string& variant,
                                                   double min_fraction);
+// multigoal: where the final rollouts of each z end (trajectories.csv, the last t of each rollout). Per seed,
+// per code (the rollout's z components, each rounded to an integer, joined by ","; meant for the Bernoulli, whose
+// z is binary), the number of rollouts ending in goal g: the first of `goals` (centres, radius `radius`) whose
+// region holds the rollout's last position, or -1 for none.
+std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
+    const std::filesystem::path& dir, const std::string& variant, const std::vector<std::array<double, 2>>& goals,
+    double radius);
 // duplicate-tasks: per seed, the last report's KL(p(z|t1) ‖ p(z|tj)) for j = 1, 2, 3 (kl.csv, 0-based j).
 std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
 // two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.

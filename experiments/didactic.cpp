@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <ostream>
 #include <set>
@@ -249,6 +250,8 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
   virtual void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const = 0;
   virtual void studyFigures(const std::filesystem::path&, const DidacticConfig&, const CsvSchema&,
                             std::vector<std::string>&) const {}
+  // The study's own sections of summary.md, after the claims.
+  virtual void studySections(const std::filesystem::path&, const DidacticConfig&, std::ostream&) const {}
 
  private:
   void finalRollouts(agent::Trainer& trainer, dynamics::PointMass& env, Rng& rng, const std::string& study,
@@ -362,6 +365,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     md << "\nThe paper's claims, judged by their pass rules (experiments/claims.cpp):\n\n";
     for (const auto& v : verdicts) md << v << "\n";
   }
+  studySections(dir, c, md);
   md << "\nDefinitions: analysis/goal_coverage.h (coverage), analysis/inference_error.h (inference error),\n"
      << "analysis/embedding_kl.h (KL). Columns of every CSV: reports/README.md.\n";
   reports::writeFileAtomic(dir / "summary.md", md.str());
@@ -427,6 +431,56 @@ class Multigoal final : public Didactic {
       md << "| distinct goals reached by " << c.eval_rollouts << " rollouts with z ~ p(z\\|t) (fraction ≥ "
          << c.coverage_min_fraction << ") | " << v << " | " << paperValue(name(), v, "–") << " | " << fmtCi(a, 2)
          << "; median " << median(x) << "; per seed " << per_seed.str() << " | " << a.n << " |\n";
+    }
+  }
+
+  // Where each Bernoulli code's final rollouts end: two codes in one goal is how a goal goes uncovered, and a
+  // code drawn fewer than coverage_min_fraction × eval_rollouts times cannot cover its goal.
+  void studySections(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
+    const std::string v = toString(DidacticVariant::kBernoulli);
+    const auto names = c.variantNames();
+    if (std::find(names.begin(), names.end(), v) == names.end() || !std::filesystem::exists(dir / "trajectories.csv")) return;
+    const auto layout = dynamics::makeTaskLayout(c.env);
+    std::vector<std::array<double, 2>> centres;
+    for (const auto& g : layout.goals) centres.push_back({g.x, g.y});
+    const auto ends = codeEndGoals(dir, v, centres, c.env.goal_radius);
+    if (ends.empty()) return;
+    md << "\n## Where each code goes (" << v << ")\n\n"
+       << "The final rollouts of trajectories.csv grouped by their code z: per seed, each code drawn, and how many of\n"
+       << "its rollouts end in each goal (numbered as in coverage.csv:";
+    const auto at = [](double x) {  // metres to the centimetre, without a "-0.00" for a round-off
+      std::ostringstream o;
+      o << std::fixed << std::setprecision(2) << (std::abs(x) < 5e-3 ? 0.0 : x);
+      return o.str();
+    };
+    for (std::size_t g = 0; g < centres.size(); ++g) md << (g ? "," : "") << " " << g << " at (" << at(centres[g][0]) << ", " << at(centres[g][1]) << ")";
+    md << "; \"none\" outside every goal). Two codes in one goal leave a goal uncovered.\n\n"
+       << "| seed | code: goal × rollouts | goals with more than one code |\n|---|---|---|\n";
+    std::vector<std::pair<long long, std::string>> seeds;
+    for (const auto& [s, codes] : ends) seeds.push_back({std::stoll(s), s});
+    std::sort(seeds.begin(), seeds.end());
+    for (const auto& [n, s] : seeds) {
+      std::ostringstream row, shared;
+      std::map<int, std::vector<std::string>> by_goal;  // goal -> the codes most of whose rollouts end there
+      bool first = true;
+      for (const auto& [code, goals] : ends.at(s)) {
+        row << (first ? "" : "; ") << "(" << code << "):";
+        first = false;
+        int best = -1, best_n = -1;
+        for (const auto& [g, k] : goals) {
+          row << " " << (g < 0 ? std::string("none") : std::to_string(g)) << " × " << k;
+          if (k > best_n) best = g, best_n = k;
+        }
+        if (best >= 0) by_goal[best].push_back("(" + code + ")");
+      }
+      bool any = false;
+      for (const auto& [g, codes] : by_goal)
+        if (codes.size() > 1) {
+          shared << (any ? "; " : "") << g << ":";
+          for (const auto& code : codes) shared << " " << code;
+          any = true;
+        }
+      md << "| " << s << " | " << row.str() << " | " << (any ? shared.str() : std::string("–")) << " |\n";
     }
   }
 };

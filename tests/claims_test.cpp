@@ -115,3 +115,34 @@ TEST(Claims, TwoGoalNeedsLowerInFourOfFiveSeedsAndAPairedCiBelowZero) {
   EXPECT_FALSE(raw.judge(d, raw).reproduced);
   fs::remove_all(d);
 }
+
+// codeEndGoals: each rollout's last position (its largest t, whatever the row order) assigned to the goal whose
+// region holds it, counted per seed and code; other variants' rows are ignored.
+TEST(Claims, CodeEndGoalsCountsWhereEachCodesRolloutsEnd) {
+  const fs::path d = freshDir("codes");
+  std::string csv = "study,variant,seed,task,rollout,z0,z1,t,x,y\n";
+  auto rollout = [&](const std::string& variant, int seed, int r, const std::string& z, double x, double y) {
+    csv += "multigoal," + variant + "," + std::to_string(seed) + ",0," + std::to_string(r) + "," + z + ",1,0.5,0.5\n";
+    csv += "multigoal," + variant + "," + std::to_string(seed) + ",0," + std::to_string(r) + "," + z + ",0,0,0\n";
+    csv += "multigoal," + variant + "," + std::to_string(seed) + ",0," + std::to_string(r) + "," + z + ",2," +
+           std::to_string(x) + "," + std::to_string(y) + "\n";
+  };
+  rollout("bernoulli", 0, 0, "0,0", 0.8, 0.1);    // goal 0
+  rollout("bernoulli", 0, 1, "0,1", 0.75, -0.1);  // goal 0 too: (0,0) and (0,1) share it
+  rollout("bernoulli", 0, 2, "1,1", 0.0, 0.8);    // goal 1
+  rollout("bernoulli", 0, 3, "1,1", 1.5, 1.5);    // none
+  rollout("bernoulli", 1, 0, "1,0", -0.8, 0.0);   // goal 2
+  rollout("gaussian", 0, 4, "0.3,-1.2", 0.8, 0.0);
+  skillspace::reports::writeFileAtomic(d / "trajectories.csv", csv);
+  const std::vector<std::array<double, 2>> goals = {{0.8, 0.0}, {0.0, 0.8}, {-0.8, 0.0}, {0.0, -0.8}};
+  const auto ends = codeEndGoals(d, "bernoulli", goals, 0.3);
+  ASSERT_EQ(ends.size(), 2u);
+  EXPECT_EQ(ends.at("0").at("0,0"), (std::map<int, int>{{0, 1}}));
+  EXPECT_EQ(ends.at("0").at("0,1"), (std::map<int, int>{{0, 1}}));
+  EXPECT_EQ(ends.at("0").at("1,1"), (std::map<int, int>{{1, 1}, {-1, 1}}));
+  EXPECT_EQ(ends.at("1").at("1,0"), (std::map<int, int>{{2, 1}}));
+  EXPECT_EQ(ends.at("0").size(), 3u);
+  // With a smaller radius the first rollout's end (0.1 m from goal 0) is in none.
+  EXPECT_EQ(codeEndGoals(d, "bernoulli", goals, 0.05).at("0").at("0,0"), (std::map<int, int>{{-1, 1}}));
+  fs::remove_all(d);
+}

@@ -225,6 +225,8 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
       }
     }
     const std::string before = skillspace::reports::readFile(d / "summary.md");
+    // multigoal's summary says where each Bernoulli code's rollouts end, one row per seed
+    EXPECT_EQ(before.find("## Where each code goes (bernoulli)") != std::string::npos, study == "multigoal") << study;
     fs::remove(d / "summary.md");
     ASSERT_EQ(runSkillspace("report " + d.string()).code, 0);
     EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before) << study;
