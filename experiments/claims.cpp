@@ -198,7 +198,7 @@ std::map<std::string, double> goalsCoveredPerSeed(const fs::path& dir, const std
 }
 
 std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
-    const fs::path& dir, const std::string& variant, const std::vector<std::array<double, 2>>& goals, double radius) {
+    const fs::path& dir, const std::string& variant, const std::vector<analysis::GoalRegion>& goals) {
   const auto tr = reports::readCsv(dir / "trajectories.csv");
   const auto cv = tr.column("variant"), cs = tr.column("seed"), cr = tr.column("rollout"), ct = tr.column("t"),
              cx = tr.column("x"), cy = tr.column("y");
@@ -222,11 +222,7 @@ std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
     std::string code;
     for (std::size_t i = 0; i < cz.size(); ++i)
       code += (i ? "," : "") + std::to_string(static_cast<long long>(std::lround(num(r[cz[i]]))));
-    const double x = num(r[cx]), y = num(r[cy]);
-    int goal = -1;
-    for (std::size_t g = 0; g < goals.size() && goal < 0; ++g)
-      if (std::hypot(x - goals[g][0], y - goals[g][1]) <= radius) goal = static_cast<int>(g);
-    ++out[key.first][code][goal];
+    ++out[key.first][code][analysis::goalReached(Eigen::Vector2d(num(r[cx]), num(r[cy])), goals)];
   }
   return out;
 }

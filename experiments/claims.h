@@ -6,13 +6,13 @@
 // To add a claim: one row in paperClaims() (experiments/claims.cpp) with its metric; nothing else.
 #pragma once
 
-#include <array>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "analysis/aggregate.h"
+#include "analysis/goal_coverage.h"
 
 namespace skillspace::experiments {
 
@@ -54,11 +54,9 @@ std::map<std::string, double> goalsCoveredPerSeed(const std::filesystem::path& d
                                                   double min_fraction);
 // multigoal: where the final rollouts of each z end (trajectories.csv, the last t of each rollout). Per seed,
 // per code (the rollout's z components, each rounded to an integer, joined by ","; meant for the Bernoulli, whose
-// z is binary), the number of rollouts ending in goal g: the first of `goals` (centres, radius `radius`) whose
-// region holds the rollout's last position, or -1 for none.
+// z is binary), the number of rollouts ending in goal g (analysis::goalReached of the last position; -1: none).
 std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
-    const std::filesystem::path& dir, const std::string& variant, const std::vector<std::array<double, 2>>& goals,
-    double radius);
+    const std::filesystem::path& dir, const std::string& variant, const std::vector<analysis::GoalRegion>& goals);
 // duplicate-tasks: per seed, the last report's KL(p(z|t1) ‖ p(z|tj)) for j = 1, 2, 3 (kl.csv, 0-based j).
 std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
 // two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.

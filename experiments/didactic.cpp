@@ -440,10 +440,9 @@ class Multigoal final : public Didactic {
     const std::string v = toString(DidacticVariant::kBernoulli);
     const auto names = c.variantNames();
     if (std::find(names.begin(), names.end(), v) == names.end() || !std::filesystem::exists(dir / "trajectories.csv")) return;
-    const auto layout = dynamics::makeTaskLayout(c.env);
-    std::vector<std::array<double, 2>> centres;
-    for (const auto& g : layout.goals) centres.push_back({g.x, g.y});
-    const auto ends = codeEndGoals(dir, v, centres, c.env.goal_radius);
+    std::vector<analysis::GoalRegion> goals;
+    for (const auto& g : dynamics::makeTaskLayout(c.env).goals) goals.push_back({g.x, g.y, c.env.goal_radius});
+    const auto ends = codeEndGoals(dir, v, goals);
     if (ends.empty()) return;
     md << "\n## Where each code goes (" << v << ")\n\n"
        << "The final rollouts of trajectories.csv grouped by their code z: per seed, each code drawn, and how many of\n"
@@ -453,7 +452,7 @@ class Multigoal final : public Didactic {
       o << std::fixed << std::setprecision(2) << (std::abs(x) < 5e-3 ? 0.0 : x);
       return o.str();
     };
-    for (std::size_t g = 0; g < centres.size(); ++g) md << (g ? "," : "") << " " << g << " at (" << at(centres[g][0]) << ", " << at(centres[g][1]) << ")";
+    for (std::size_t g = 0; g < goals.size(); ++g) md << (g ? "," : "") << " " << g << " at (" << at(goals[g].x) << ", " << at(goals[g].y) << ")";
     md << "; \"none\" outside every goal). Two codes in one goal leave a goal uncovered.\n\n"
        << "| seed | code: goal × rollouts | goals with more than one code |\n|---|---|---|\n";
     std::vector<std::pair<long long, std::string>> seeds;

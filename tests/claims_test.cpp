@@ -134,8 +134,8 @@ TEST(Claims, CodeEndGoalsCountsWhereEachCodesRolloutsEnd) {
   rollout("bernoulli", 1, 0, "1,0", -0.8, 0.0);   // goal 2
   rollout("gaussian", 0, 4, "0.3,-1.2", 0.8, 0.0);
   skillspace::reports::writeFileAtomic(d / "trajectories.csv", csv);
-  const std::vector<std::array<double, 2>> goals = {{0.8, 0.0}, {0.0, 0.8}, {-0.8, 0.0}, {0.0, -0.8}};
-  const auto ends = codeEndGoals(d, "bernoulli", goals, 0.3);
+  std::vector<skillspace::analysis::GoalRegion> goals = {{0.8, 0.0, 0.3}, {0.0, 0.8, 0.3}, {-0.8, 0.0, 0.3}, {0.0, -0.8, 0.3}};
+  const auto ends = codeEndGoals(d, "bernoulli", goals);
   ASSERT_EQ(ends.size(), 2u);
   EXPECT_EQ(ends.at("0").at("0,0"), (std::map<int, int>{{0, 1}}));
   EXPECT_EQ(ends.at("0").at("0,1"), (std::map<int, int>{{0, 1}}));
@@ -143,6 +143,7 @@ TEST(Claims, CodeEndGoalsCountsWhereEachCodesRolloutsEnd) {
   EXPECT_EQ(ends.at("1").at("1,0"), (std::map<int, int>{{2, 1}}));
   EXPECT_EQ(ends.at("0").size(), 3u);
   // With a smaller radius the first rollout's end (0.1 m from goal 0) is in none.
-  EXPECT_EQ(codeEndGoals(d, "bernoulli", goals, 0.05).at("0").at("0,0"), (std::map<int, int>{{-1, 1}}));
+  for (auto& g : goals) g.radius = 0.05;
+  EXPECT_EQ(codeEndGoals(d, "bernoulli", goals).at("0").at("0,0"), (std::map<int, int>{{-1, 1}}));
   fs::remove_all(d);
 }
