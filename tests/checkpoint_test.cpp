@@ -6,7 +6,6 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -15,6 +14,8 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+
+#include "gnuplot_test_util.h"  // test::listDir
 
 namespace skillspace::agent {
 namespace {
@@ -255,14 +256,6 @@ TEST_F(CheckpointFiles, FailedReadOverAnExistingCheckpointLeavesItAsItWas) {
   EXPECT_EQ(readBytes(path), image);
 }
 
-// The names in a directory, sorted (hidden temporaries included).
-std::vector<std::string> listNames(const fs::path& dir) {
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
 TEST_F(CheckpointFiles, FailedWriteLeavesThePreviousCheckpointAndNoTemporaryFile) {
   const fs::path path = dir_ / "ck.bin";
   sampleCheckpoint().write(path.string());
@@ -289,12 +282,12 @@ TEST_F(CheckpointFiles, FailedWriteLeavesThePreviousCheckpointAndNoTemporaryFile
     EXPECT_NE(what.find("unchanged"), std::string::npos) << what;
   }
   EXPECT_EQ(readBytes(path), image);
-  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{"ck.bin"}));  // the temporary was removed
+  EXPECT_EQ(test::listDir(dir_), (std::vector<std::string>{"ck.bin"}));  // the temporary was removed
   // The rename fails (the target is a directory): no temporary is left either.
   const fs::path blocked = dir_ / "blocked.bin";
   fs::create_directories(blocked / "inside");
   EXPECT_THROW(next.write(blocked.string()), CheckpointError);
-  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{"blocked.bin", "ck.bin"}));
+  EXPECT_EQ(test::listDir(dir_), (std::vector<std::string>{"blocked.bin", "ck.bin"}));
   // A write into a directory that does not exist fails cleanly too.
   EXPECT_THROW(next.write((dir_ / "no" / "such" / "dir" / "ck.bin").string()), CheckpointError);
 }
@@ -320,7 +313,7 @@ TEST_F(CheckpointFiles, CrashBetweenWriteAndRenameLeavesThePreviousCheckpointVal
   second.write(path.string());
   EXPECT_EQ(Checkpoint::read(path.string()).getInt("updates"), 99);
   EXPECT_EQ(readBytes(path.string() + ".tmp"), "the user's own file");
-  EXPECT_EQ(listNames(dir_), (std::vector<std::string>{".skillspace-crashed0.tmp", "ck.bin", "ck.bin.tmp"}));
+  EXPECT_EQ(test::listDir(dir_), (std::vector<std::string>{".skillspace-crashed0.tmp", "ck.bin", "ck.bin.tmp"}));
 }
 
 TEST_F(CheckpointFiles, OverwriteReplacesTheWholeFile) {

@@ -1,5 +1,5 @@
 // Helpers shared by tests/process_test.cpp, tests/render_test.cpp and tests/no_shell_integration_test.cpp
-// (listDir also by tests/csv_test.cpp):
+// (listDir also by tests/csv_test.cpp and tests/checkpoint_test.cpp):
 // a directory name that a shell would interpret (quotes, ';', '$()', a newline, spaces), a check that
 // nothing it would have run (`touch INJECTED...`) ran, files a user keeps beside a picture, and a fixture
 // that skips where gnuplot is missing.
