@@ -116,11 +116,9 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
 
   bool first_reached = false;
   bool first_paid = false;
-  bool cone = false;  // goal_reward_profile == "cone"
 
   explicit Impl(const PointMassConfig& c) : config(c) {
     config.validate();
-    cone = config.goal_reward_profile == "cone";
     layout = makeTaskLayout(config);
     const double m = config.mass;
     SimTK::Body::Rigid body(SimTK::MassProperties(m, SimTK::Vec3(0), SimTK::UnitInertia(1)));
@@ -168,31 +166,34 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
     return o;
   }
 
-  bool inside(int goal, const Eigen::Vector2d& p) const {
+  double distance(int goal, const Eigen::Vector2d& p) const {
     const Goal& g = layout.goals[goal];
-    return std::hypot(p.x() - g.x, p.y() - g.y) <= config.goal_radius;
+    return std::hypot(p.x() - g.x, p.y() - g.y);
   }
+  bool inside(int goal, const Eigen::Vector2d& p) const { return distance(goal, p) <= config.goal_radius; }
 
-  // The reward of one goal region at p: 0 outside it; inside, goal_reward (flat) or goal_reward (1 − d/ρ) (cone).
-  double goalReward(int goal, const Eigen::Vector2d& p) const {
-    if (!inside(goal, p)) return 0.0;
-    if (!cone) return config.goal_reward;
-    const Goal& g = layout.goals[goal];
-    return config.goal_reward * (1.0 - std::hypot(p.x() - g.x, p.y() - g.y) / config.goal_radius);
+  // The reward inside a goal region at distance d ≤ ρ from its centre: goal_reward (flat) or goal_reward (1 − d/ρ)
+  // (cone). Outside every rewarding region the reward is 0.
+  double rewardAt(double d) const {
+    return config.goal_reward_profile == GoalRewardProfile::kCone ? config.goal_reward * (1.0 - d / config.goal_radius)
+                                                                   : config.goal_reward;
   }
 
   double calcReward(int task, const Eigen::Vector2d& p, bool first) const {
     const auto& goals = layout.rewarding.at(task);
-    if (layout.sequence) return first ? goalReward(goals[1], p) : 0.0;
+    if (layout.sequence) {
+      const double d = distance(goals[1], p);
+      return first && d <= config.goal_radius ? rewardAt(d) : 0.0;
+    }
     // Goals that overlap pay the best of them, not their sum.
     double r = 0.0;
     bool any = false;
-    for (int g : goals)
-      if (inside(g, p)) {
-        const double rg = goalReward(g, p);
-        r = any ? std::max(r, rg) : rg;
-        any = true;
-      }
+    for (int g : goals) {
+      const double d = distance(g, p);
+      if (d > config.goal_radius) continue;
+      r = any ? std::max(r, rewardAt(d)) : rewardAt(d);
+      any = true;
+    }
     return r;
   }
 

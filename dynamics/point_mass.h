@@ -29,6 +29,10 @@ namespace skillspace::dynamics {
 //   diagonal        T = 1, one goal at `diagonal_deg` (between two learned directions)
 //   sequence        T = 1, reach goal `sequence_first`, then goal `sequence_second`; the observation
 //                   appends a "first goal reached" flag
+// How the reward varies inside a goal region (PointMassConfig::goal_reward_profile).
+enum class GoalRewardProfile { kFlat, kCone };
+SKILLSPACE_CHOICES(GoalRewardProfile, {GoalRewardProfile::kFlat, "flat"}, {GoalRewardProfile::kCone, "cone"})
+
 struct PointMassConfig {
   std::string task_set = "multigoal";
   double mass = 1.0;              // kg
@@ -51,7 +55,7 @@ struct PointMassConfig {
   //   "flat": goal_reward for d ≤ ρ;   "cone": goal_reward (1 − d/ρ) for d ≤ ρ, highest at the centre.
   // Outside every rewarding goal the reward is 0 either way (the paper's Fig. 2 and 5 draw reward contours
   // inside the goal regions and none outside).
-  std::string goal_reward_profile = "flat";
+  GoalRewardProfile goal_reward_profile = GoalRewardProfile::kFlat;
   double arena_half_width = 1.5;  // m; the soft wall acts beyond it
   double wall_stiffness = 100.0;  // N/m; 0 disables the wall
   double start_noise = 0.01;      // m, std of the start position
@@ -76,7 +80,7 @@ struct PointMassConfig {
     v.field("sequence_second", sequence_second, 0, 63);
     v.field("sequence_first_reward", sequence_first_reward, -1e6, 1e6);
     v.field("goal_reward", goal_reward, -1e6, 1e6);
-    v.field("goal_reward_profile", goal_reward_profile, {"flat", "cone"});
+    v.field("goal_reward_profile", goal_reward_profile);
     v.field("arena_half_width", arena_half_width, 1e-3, 1e6);
     v.field("wall_stiffness", wall_stiffness, 0.0, 1e9);
     v.field("start_noise", start_noise, 0.0, 10.0);

@@ -10,6 +10,7 @@
 #include "dynamics/point_mass.h"
 
 using skillspace::Rng;
+using skillspace::dynamics::GoalRewardProfile;
 using skillspace::dynamics::PointMass;
 using skillspace::dynamics::PointMassConfig;
 using skillspace::dynamics::StepResult;
@@ -162,7 +163,7 @@ TEST(PointMass, MultigoalRewardsAllFourGoals) {
 // goal_reward_profile = "cone": goal_reward (1 − d/ρ) inside a goal, 0 outside; the step pays the same.
 TEST(PointMass, ConeRewardFallsLinearlyFromTheGoalCentreToItsEdge) {
   PointMassConfig c;
-  c.goal_reward_profile = "cone";
+  c.goal_reward_profile = GoalRewardProfile::kCone;
   c.goal_reward = 2.0;
   PointMass env(c);
   const double d = c.goal_distance, rho = c.goal_radius;
@@ -187,7 +188,7 @@ TEST(PointMass, ConeRewardFallsLinearlyFromTheGoalCentreToItsEdge) {
   PointMass seq(sc);
   EXPECT_NEAR(seq.calcReward(0, {0.5 * rho, d}, true), 2.0 * 0.5, 1e-12);
   // The flat profile (the default) pays goal_reward anywhere inside.
-  c.goal_reward_profile = "flat";
+  c.goal_reward_profile = GoalRewardProfile::kFlat;
   PointMass flat(c);
   EXPECT_EQ(flat.calcReward(0, {d + 0.9 * rho, 0}, false), 2.0);
 }
