@@ -9,22 +9,14 @@
 
 #include "agent/trainer.h"
 #include "dynamics/point_mass.h"
-#include "experiments/config_io.h"
 #include "experiments/pointmass_transfer.h"
-#include "reports/atomic_file.h"
+#include "shipped_config_util.h"
 
 namespace skillspace {
 namespace {
 
-experiments::PointMassTransferConfig shippedConfig() {
-  const std::string path = std::string(SKILLSPACE_SOURCE_DIR) + "/experiments/configs/pointmass-transfer.toml";
-  experiments::PointMassTransferConfig c;
-  experiments::readConfig(experiments::parseToml(reports::readFile(path), path), c);
-  return c;
-}
-
 TEST(EmbeddingRegression, FourDirectionsKeepsTheGaussianMeansAnchoredAndNoParameterAtABound) {
-  const experiments::PointMassTransferConfig c = shippedConfig();
+  const auto c = test::shippedConfig<experiments::PointMassTransferConfig>("pointmass-transfer");
   dynamics::PointMassConfig env_config = c.env;
   env_config.task_set = "four-directions";
   dynamics::PointMass env(env_config);

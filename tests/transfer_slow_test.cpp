@@ -1,14 +1,19 @@
 // The R_ref checks of transfer (agent/transfer.h): on a new task equal to pre-training task k,
 // nlopt-search finds a z whose mean return is >= R_ref - tol, and the high-level policy reaches R_ref - tol
 // too, where R_ref is the frozen policy's mean return on task k with z ~ p(z|t_k). Needs a pre-training that
-// actually learned the tasks, hence slow.
+// actually learned the tasks, hence slow: the small one of transfer_test_util.h for nlopt-search, the shipped
+// pointmass-transfer pre-training for the high-level learner.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "agent/transfer.h"
 #include "dynamics/point_mass.h"
+#include "experiments/pointmass_transfer.h"
+#include "shipped_config_util.h"
 #include "transfer_test_util.h"
 
 namespace skillspace::agent {
@@ -49,31 +54,57 @@ TEST(Transfer, NloptSearchReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
   }
 }
 
-// Was DISABLED while the high-level learner acted on raw z (curve 2.80, 0.00, 6.87, 2.20, 0.00 at 0/2k/4k/6k/8k
-// steps against R_ref 9.37); with the action normalized to [-1, 1]^d (agent/transfer.h) the same budget ended
-// at 13.1 (seed 5; seeds 6 and 7: 10.1 and 13.6; RESULTS.md, "High-level transfer").
-// FAILS on build 5764d6c (measured 2026-12-21; not bisected): the pre-training above now
-// gives R_ref 5.44 on task 0 (nlopt-search finds a z worth 15.1), and the high-level curve stays at 0.00 at
-// every evaluation, with hold_steps 1 and also with the shipped pointmass-transfer's hold_steps 10 (tried).
-// This pre-training is the old config (no prior_kl anchor); the studies' transfer uses the anchored one.
+// The high-level learner with the shipped pointmass-transfer config (experiments/configs/pointmass-transfer.toml):
+// its four-directions pre-training ([pretrain], pretrain_steps) and its transfer ([transfer]: hold_steps 10,
+// env_steps 10,000), on a new task equal to the pre-training task the frozen policy solves best. This is the
+// transfer the study runs; the check is that it recovers what the embedding already holds.
+//
+// On build 2d2a82c (100 s): R_ref 38.02, 37.45, 37.32, 37.66 on tasks 0-3; the high-level curve on task 0 goes 0.00,
+// 21.5, 32.1, 35.7, 36.0, 36.7 over the 10,000 steps, against R_ref - tol = 33.2. With the high-level action
+// ignored (z held at the box's centre, tried) it fails.
+//
+// History: this test used the small pre-training above (no prior_kl anchor, horizon 30) and its task 0, and
+// failed from build 5764d6c on (high-level curve 0.00 throughout, with hold_steps 1 and 10). Measured 2026-12-21
+// with a driver beside this test (not kept): that pre-training learned task 0 poorly (R_ref 5.44, embedding
+// σ ≈ 0.02-0.08 in a box about 5 wide) and tasks 2 and 3 not at all; on its task 1 (R_ref 8.99) the same
+// high-level config ended at 16.37 with hold_steps 1 (0.00 with hold_steps 10). So the failure was the
+// pre-training's, not the high-level learner's.
 TEST(TransferSlow, TheHighLevelPolicyReachesTheFrozenPolicysOwnReturnOnAPretrainingTask) {
-  const Pretrained& p = pretrained(kPretrainSteps);
-  const auto l = loadSkillLearner(p.embedding);
-  dynamics::PointMass four(pointMass("four-directions"));
-  const int k = 0;
-  const double r_ref = referenceReturn(*l, k, 100, 7 + k);
+  const auto c = skillspace::test::shippedConfig<experiments::PointMassTransferConfig>("pointmass-transfer");
+  dynamics::PointMassConfig env_config = c.env;
+  env_config.task_set = "four-directions";
+  dynamics::PointMass four(env_config);
+  LearnerConfig lc = c.pretrain;
+  lc.variant = Variant::kEmbedding;
+  Trainer pre(four.spec(), lc, 1);
+  pre.train(four, c.pretrain_steps);
+  const SkillLearner& l = pre.learner();
+
+  // R_ref per task: the frozen policy's mean return with z ~ p(z|t_k) and sampled actions, 100 episodes
+  int k = 0;
+  std::vector<double> r_ref(four.spec().task_count);
+  for (int t = 0; t < four.spec().task_count; ++t) {
+    Actor actor(l);
+    Rng rng(7 + t);
+    double sum = 0;
+    for (int e = 0; e < 100; ++e) sum += actor.runEpisode(four, t, rng).episode_return;
+    r_ref[t] = sum / 100;
+    std::printf("[pre-training] task %d: R_ref %.2f\n", t, r_ref[t]);
+    if (r_ref[t] > r_ref[k]) k = t;
+  }
+  ASSERT_GT(r_ref[k], 10.0) << "the pre-training learned no task well enough to transfer from";
+
   OneTask task_k(four, k);
-  TransferConfig tc = smallTransfer("embedding", p.embedding);
-  tc.env_steps = 8000;
-  tc.eval_period = 2000;
-  tc.eval_episodes = 30;
-  TransferRun run(tc, task_k, 5);
+  TransferConfig tc = c.transfer;
+  tc.method = TransferMethod::kEmbedding;
+  tc.eval_episodes = 30;  // the final evaluation is the check: 30 episodes instead of the study's 5
+  TransferRun run(tc, task_k, l, 5);
   const TransferResult res = run.run([](const TransferCurvePoint& pt) {
     std::printf("[high-level] steps %lld return %.2f\n", static_cast<long long>(pt.env_steps), pt.return_mean);
   });
-  const double tol = 0.1 * std::abs(r_ref) + 1.0;
-  std::printf("[high-level] R_ref %.2f, final %.2f (tol %.2f)\n", r_ref, res.final_return, tol);
-  EXPECT_GE(res.final_return, r_ref - tol);
+  const double tol = 0.1 * std::abs(r_ref[k]) + 1.0;
+  std::printf("[high-level] task %d: R_ref %.2f, final %.2f (tol %.2f)\n", k, r_ref[k], res.final_return, tol);
+  EXPECT_GE(res.final_return, r_ref[k] - tol);
 }
 
 }  // namespace
