@@ -208,6 +208,9 @@ int doResume(const RunArgs& a, bool threads_given) {
   m.resumed.push_back(reports::nowIso8601());
   if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << m.resumed.size() << ")\n";
   lock.markOwner();
+  // Under the lock no other skillspace process writes here: a temporary is what a killed run left behind.
+  for (const fs::path& p : removeLeftoverTemporariesOfRun(dir))
+    std::cerr << "skillspace: removed " << p.string() << ", a temporary file the interrupted run left\n";
   return executeRun(*study, dir, m, a, true);
 }
 

@@ -244,6 +244,21 @@ void checkUnitCheckpoints(const fs::path& run_dir, const std::string& resolved_c
   }
 }
 
+std::vector<fs::path> removeLeftoverTemporariesOfRun(const fs::path& run_dir) {
+  std::vector<fs::path> runs = {run_dir};
+  for (const auto& sub : fs::directory_iterator(run_dir))
+    if (sub.is_directory() && fs::exists(sub.path() / "config.toml") && fs::exists(sub.path() / "manifest.json"))
+      runs.push_back(sub.path());
+  std::vector<fs::path> removed;
+  for (const fs::path& run : runs)
+    for (const fs::path& dir : {run, RunUnits::directory(run), run / "checkpoints"}) {
+      std::error_code ec;  // a symlinked directory may be shared with another run: left alone
+      if (!fs::is_directory(fs::symlink_status(dir, ec))) continue;
+      for (fs::path& p : reports::removeLeftoverTemporaries(dir)) removed.push_back(std::move(p));
+    }
+  return removed;
+}
+
 // --- the runner --------------------------------------------------------------------------------------
 
 const UnitSpec& Unit::spec() const { return runner_.units_[index_]; }

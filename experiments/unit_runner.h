@@ -148,6 +148,11 @@ class RunUnits {
 // for a units/ or checkpoints/ that is not a directory. Changes nothing on disk.
 void checkUnitCheckpoints(const std::filesystem::path& run_dir, const std::string& resolved_config);
 
+// For --resume, under the run lock: removes the PendingFile temporaries (reports/atomic_file.h) that a killed
+// process left in `run_dir`, its units/ and checkpoints/, and those of its sub-directories that hold a run (the
+// didactic suite's studies). Returns the paths removed.
+std::vector<std::filesystem::path> removeLeftoverTemporariesOfRun(const std::filesystem::path& run_dir);
+
 // --- the runner --------------------------------------------------------------------------------------
 
 // One unit of a run: its name (its checkpoint file is units/<name>.ckpt), its seed and its work in

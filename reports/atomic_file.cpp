@@ -13,6 +13,25 @@
 
 namespace skillspace::reports {
 
+// PendingFile names: kTempPrefix, kTempLetters letters or digits, kTempSuffix.
+namespace {
+constexpr char kTempPrefix[] = ".skillspace-";
+constexpr char kTempSuffix[] = ".tmp";
+constexpr int kTempLetters = 8;
+
+bool isPendingFileName(const std::string& name) {
+  const std::size_t pre = sizeof kTempPrefix - 1, suf = sizeof kTempSuffix - 1;
+  if (name.size() != pre + kTempLetters + suf || name.compare(0, pre, kTempPrefix) != 0 ||
+      name.compare(pre + kTempLetters, suf, kTempSuffix) != 0)
+    return false;
+  for (std::size_t i = pre; i < pre + kTempLetters; ++i) {
+    const char c = name[i];
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9'))) return false;
+  }
+  return true;
+}
+}  // namespace
+
 AtomicOfstream::AtomicOfstream(std::filesystem::path path, std::ios::openmode mode)
     : path_(std::move(path)), pending_(path_) {
   out_.open(pending_.path(), mode | std::ios::out | std::ios::trunc);
@@ -35,9 +54,9 @@ PendingFile::PendingFile(std::filesystem::path target) : target_(std::move(targe
   std::uniform_int_distribution<int> letter(0, int(sizeof kAlphabet) - 2);
   const std::filesystem::path dir = target_.parent_path();
   for (int attempt = 0; attempt < 100; ++attempt) {
-    std::string name = ".skillspace-";
-    for (int i = 0; i < 8; ++i) name += kAlphabet[letter(rng)];
-    tmp_ = dir / (name + ".tmp");
+    std::string name = kTempPrefix;
+    for (int i = 0; i < kTempLetters; ++i) name += kAlphabet[letter(rng)];
+    tmp_ = dir / (name + kTempSuffix);
     const int fd = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd >= 0) {
       ::close(fd);
@@ -62,6 +81,22 @@ void PendingFile::commit() {
   std::filesystem::rename(tmp_, target_, ec);
   if (ec) throw std::runtime_error("cannot rename " + tmp_.string() + " to " + target_.string() + ": " + ec.message());
   committed_ = true;
+}
+
+
+std::vector<std::filesystem::path> removeLeftoverTemporaries(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> removed;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return removed;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::filesystem::path& p = it->path();
+    // symlink_status: a link named like a temporary is not one of ours (and is left alone)
+    if (!std::filesystem::is_regular_file(std::filesystem::symlink_status(p, ec)) ||
+        !isPendingFileName(p.filename().string()))
+      continue;
+    if (std::filesystem::remove(p, ec)) removed.push_back(p);
+  }
+  return removed;
 }
 
 void writeFileAtomic(const std::filesystem::path& path, const std::string& content) {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace skillspace::reports {
 
@@ -47,6 +48,13 @@ class PendingFile {
   std::filesystem::path target_, tmp_;
   bool committed_ = false;
 };
+
+// Removes the temporaries that PendingFiles left directly in `dir` when their process died before commit or
+// destruction (SIGKILL, power loss): regular files named exactly like PendingFile's (".skillspace-", 8 letters
+// or digits, ".tmp"). Nothing else is touched, nor anything in subdirectories. Call it only while no other
+// process can be writing into `dir` (the run lock of reports/run_directory.h). Returns the paths removed; a
+// missing `dir` removes nothing.
+std::vector<std::filesystem::path> removeLeftoverTemporaries(const std::filesystem::path& dir);
 
 // A stream to a unique temporary beside `path` (a PendingFile: two writers of one path never share it, and
 // no file of the user's such as `path + ".tmp"` is touched) that becomes `path` on commit(); destroyed

@@ -546,6 +546,28 @@ TEST(Resume, AFinishedRunIsReportedCompleteAndNotRewritten) {
   fs::remove_all(d);
 }
 
+// A killed run can leave a PendingFile temporary beside a checkpoint or a CSV; --resume, holding the run lock,
+// removes them (and says so) and nothing else.
+TEST(Resume, TheTemporariesAKilledRunLeftAreRemovedAndTheUsersFilesKept) {
+  const fs::path d = tempDir("leftovers");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + d.string(), stopAfter(2)).code, 3);
+  ASSERT_TRUE(fs::is_directory(d / "units"));
+  const fs::path top = d / ".skillspace-Left0001.tmp", unit = d / "units" / ".skillspace-Left0002.tmp";
+  skillspace::reports::writeFileAtomic(top, "half a summary");
+  skillspace::reports::writeFileAtomic(unit, "half a checkpoint");
+  skillspace::reports::writeFileAtomic(d / "mine.tmp", "the user's");
+  skillspace::reports::writeFileAtomic(d / "units" / ".skillspace-mine.tmp", "the user's too");
+  const Result r = runSkillspace("run --resume " + d.string() + " --quiet", stopAfter(1));
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_FALSE(fs::exists(top));
+  EXPECT_FALSE(fs::exists(unit));
+  EXPECT_NE(r.output.find("removed " + top.string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("removed " + unit.string()), std::string::npos) << r.output;
+  EXPECT_EQ(readFile(d / "mine.tmp"), "the user's");
+  EXPECT_EQ(readFile(d / "units" / ".skillspace-mine.tmp"), "the user's too");
+  fs::remove_all(d);
+}
+
 TEST(ReportAggregate, SeedRunsAreConcatenatedAndSummarizedOverAllSeeds) {
   const fs::path out = tempDir("seeds");
   runSeed("run multigoal" + kMultigoalBudget, out, 0);

@@ -5,6 +5,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "gnuplot_test_util.h"
@@ -97,6 +98,43 @@ TEST(PendingFile, ReplacesTheTargetOnlyOnCommit) {
   EXPECT_EQ(readFile(target), "new");
   EXPECT_EQ(listDir(dir), std::vector<std::string>{"figure.png"});
   EXPECT_THROW(PendingFile(dir / "missing" / "x.png"), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+// removeLeftoverTemporaries removes what a killed PendingFile's process left (its exact names) and nothing else:
+// not a near-miss name, a user's file, a symlink or a directory with a temporary's name, nor a file in a
+// sub-directory.
+TEST(PendingFile, LeftoverTemporariesAreRemovedAndNothingElse) {
+  const fs::path dir = freshDir("leftover");
+  fs::create_directories(dir / "sub");
+  writeFileAtomic(dir / "summary.md", "kept");
+  for (const char* name : {".skillspace-abc.tmp", ".skillspace-abcd123!.tmp", ".skillspace-abcd12345.tmp",
+                           "skillspace-abcd1234.tmp", ".skillspace-abcd1234.tmpx", "summary.md.tmp"})
+    writeFileAtomic(dir / name, "the user's");
+  writeFileAtomic(dir / "sub" / ".skillspace-Sub01234.tmp", "in a sub-directory");
+  fs::create_directory(dir / ".skillspace-Dir01234.tmp");
+  fs::create_symlink(dir / "summary.md", dir / ".skillspace-Lnk01234.tmp");
+  writeFileAtomic(dir / ".skillspace-aZ09bY18.tmp", "left by a killed writer");
+  std::string pending_name;
+  {
+    PendingFile p(dir / "figure.png");  // the name a real PendingFile takes matches
+    pending_name = p.path().filename().string();
+    const auto removed = removeLeftoverTemporaries(dir);
+    std::vector<std::string> names;
+    for (const auto& r : removed) names.push_back(r.filename().string());
+    std::sort(names.begin(), names.end());
+    std::vector<std::string> expected = {".skillspace-aZ09bY18.tmp", pending_name};
+    std::sort(expected.begin(), expected.end());
+    EXPECT_EQ(names, expected);
+  }
+  EXPECT_EQ(listDir(dir), (std::vector<std::string>{".skillspace-Dir01234.tmp", ".skillspace-Lnk01234.tmp",
+                                                    ".skillspace-abc.tmp", ".skillspace-abcd123!.tmp",
+                                                    ".skillspace-abcd1234.tmpx", ".skillspace-abcd12345.tmp",
+                                                    "skillspace-abcd1234.tmp", "sub", "summary.md",
+                                                    "summary.md.tmp"}));
+  EXPECT_EQ(readFile(dir / "summary.md"), "kept");
+  EXPECT_TRUE(fs::exists(dir / "sub" / ".skillspace-Sub01234.tmp"));
+  EXPECT_TRUE(removeLeftoverTemporaries(dir / "missing").empty());
   fs::remove_all(dir);
 }
 
