@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cstdlib>
 #include <exception>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
 #include "experiments/config_io.h"
+#include "reports/run_directory.h"
 #include "experiments/study.h"
 #include "agent/learner_checkpoint.h"
 #include "reports/atomic_file.h"
@@ -250,12 +252,20 @@ std::vector<fs::path> removeLeftoverTemporariesOfRun(const fs::path& run_dir) {
     if (sub.is_directory() && fs::exists(sub.path() / "config.toml") && fs::exists(sub.path() / "manifest.json"))
       runs.push_back(sub.path());
   std::vector<fs::path> removed;
-  for (const fs::path& run : runs)
+  for (const fs::path& run : runs) {
+    // A study's directory may be resumed on its own by another process: its lock, or it is left alone.
+    std::unique_ptr<reports::RunLock> lock;
+    if (run != run_dir) try {
+        lock = std::make_unique<reports::RunLock>(run);
+      } catch (const reports::RunDirectoryError&) {
+        continue;
+      }
     for (const fs::path& dir : {run, RunUnits::directory(run), run / "checkpoints"}) {
       std::error_code ec;  // a symlinked directory may be shared with another run: left alone
       if (!fs::is_directory(fs::symlink_status(dir, ec))) continue;
       for (fs::path& p : reports::removeLeftoverTemporaries(dir)) removed.push_back(std::move(p));
     }
+  }
   return removed;
 }
 

@@ -83,7 +83,6 @@ void PendingFile::commit() {
   committed_ = true;
 }
 
-
 std::vector<std::filesystem::path> removeLeftoverTemporaries(const std::filesystem::path& dir) {
   std::vector<std::filesystem::path> removed;
   std::error_code ec;

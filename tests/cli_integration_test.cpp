@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "reports/atomic_file.h"
+#include "reports/run_directory.h"
 #include "tests/cli_test_util.h"
 #include "reports/csv.h"
 
@@ -397,9 +398,22 @@ TEST(Resume, TheDidacticSuiteKeepsAFinishedStudyAndContinuesAnUnfinishedOne) {
   ASSERT_EQ(runSkillspace("run " + two_goal + " --out " + (suite / "two-goal").string(), stopAfter(1)).code, 3);
   ASSERT_EQ(runSkillspace("run " + two_goal + " --out " + straight.string()).code, 0);
   const std::string multigoal_manifest = readFile(suite / "multigoal" / "manifest.json");
+  // Temporaries a killed suite left: removed in a study's units/; kept in a study another process holds.
+  const fs::path left = suite / "two-goal" / "units" / ".skillspace-Sub00001.tmp";
+  const fs::path held = suite / "multigoal" / ".skillspace-Sub00002.tmp";
+  skillspace::reports::writeFileAtomic(left, "half a checkpoint");
+  skillspace::reports::writeFileAtomic(held, "another process's");
 
-  const Result r = runSkillspace("run --resume " + suite.string());
+  Result r;
+  {
+    const skillspace::reports::RunLock other(suite / "multigoal");  // as if `run --resume` of it were running
+    r = runSkillspace("run --resume " + suite.string());
+  }
   ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(left));
+  EXPECT_NE(r.output.find("removed " + left.string()), std::string::npos) << r.output;
+  EXPECT_EQ(readFile(held), "another process's");
+  fs::remove(held);
   EXPECT_NE(r.output.find("multigoal: already complete"), std::string::npos) << r.output;
   EXPECT_EQ(readFile(suite / "multigoal" / "manifest.json"), multigoal_manifest);
   expectSameRun(straight, suite / "two-goal");
