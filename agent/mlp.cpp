@@ -401,6 +401,29 @@ typename Mlp<Scalar>::ConstVectorMap Mlp<Scalar>::biasGrad(int layer) const {
                         sizes_[layer + 1]);
 }
 
+std::string numericsDescription() {
+#if defined(__AVX512F__)
+  std::string isa = "AVX-512";
+#elif defined(__AVX2__)
+  std::string isa = "AVX2";
+#elif defined(__AVX__)
+  std::string isa = "AVX";
+#elif defined(__SSE2__)
+  std::string isa = "SSE2";
+#else
+  std::string isa = "no SIMD";
+#endif
+#if defined(__FMA__)
+  isa += "+FMA";
+#endif
+#if SKILLSPACE_HAVE_LIBXSMM
+  libxsmm_init();  // the target is known once libxsmm has read the CPU (and LIBXSMM_TARGET)
+  return "compiled for " + isa + "; float GEMM: libxsmm JIT for " + libxsmm_get_target_arch();
+#else
+  return "compiled for " + isa + "; float GEMM: Eigen";
+#endif
+}
+
 template struct Elu<float>;
 template struct Elu<double>;
 template class Mlp<float>;

@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace skillspace::agent {
@@ -119,6 +120,14 @@ class Mlp {
   int max_batch_ = 0;
   int batch_ = 0;
 };
+
+// What sets the float networks' rounding in this process: the vector instructions the build was compiled
+// for (-march=native: the build machine's) and the float GEMM kernels (libxsmm's JIT picks them for the CPU it
+// runs on, LIBXSMM_TARGET overrides that; or Eigen's). For example "compiled for AVX2+FMA; float GEMM: libxsmm
+// JIT for hsw". A seed's outputs are bit-identical only between runs of one build with the same string:
+// another CPU is another draw of the run-to-run spread (experiments/RESULTS.md, "The main job on a machine
+// without AVX-512"). Written into manifest.json as `numerics`.
+std::string numericsDescription();
 
 extern template struct Elu<float>;
 extern template struct Elu<double>;

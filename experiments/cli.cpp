@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "agent/mlp.h"
 #include "dynamics/render.h"
 #include "experiments/aggregate_runs.h"
 #include "experiments/bench.h"
@@ -205,6 +206,10 @@ int doResume(const RunArgs& a, bool threads_given) {
   if (m.git_revision != SKILLSPACE_GIT_REVISION)
     std::cerr << "skillspace: note: " << dir.string() << " was started by git " << m.git_revision
               << ", this is git " << SKILLSPACE_GIT_REVISION << "; a resumed run equals a straight one only for the same build\n";
+  if (const std::string here = agent::numericsDescription(); !m.numerics.empty() && m.numerics != here)
+    std::cerr << "skillspace: note: " << dir.string() << " was started where the networks' numerics were \""
+              << m.numerics << "\", here they are \"" << here
+              << "\"; the resumed part rounds differently, so it equals neither run straight through\n";
   m.resumed.push_back(reports::nowIso8601());
   if (!a.quiet) std::cerr << study_name << ": resuming " << dir.string() << " (resume " << m.resumed.size() << ")\n";
   lock.markOwner();
@@ -261,6 +266,7 @@ int doRun(const RunArgs& a, const std::string& command_line, bool threads_given)
   m.threads = a.threads;
   m.jobs = jobs;
   m.cpu_model = reports::readCpuModel();
+  m.numerics = agent::numericsDescription();
   m.hostname = reports::readHostname();
   m.start_time = reports::nowIso8601();
   return executeRun(*study, dir, m, a, false);

@@ -111,6 +111,7 @@ std::string toJson(const RunManifest& m) {
   j["threads"] = m.threads;
   j["jobs"] = m.jobs;
   j["cpu_model"] = m.cpu_model;
+  if (!m.numerics.empty()) j["numerics"] = m.numerics;
   j["hostname"] = m.hostname;
   j["start_time"] = m.start_time;
   j["end_time"] = m.end_time;
@@ -179,6 +180,7 @@ RunManifest manifestFromJson(const std::string& text, const std::string& source)
   m.threads = integer("threads", 1, 1, 256);  // --threads' range
   m.jobs = integer("jobs", 1, 1, 1024);       // --jobs' range, resolved
   m.cpu_model = str("cpu_model");
+  m.numerics = str("numerics");
   m.hostname = str("hostname");
   m.start_time = str("start_time");
   m.end_time = str("end_time");

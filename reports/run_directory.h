@@ -51,6 +51,7 @@ struct RunManifest {
   int threads = 1;
   int jobs = 1;  // --jobs, resolved, of the last process that ran it (absent in the file: 1)
   std::string cpu_model;
+  std::string numerics;  // agent::numericsDescription() of the process that started the run ("": not written)
   std::string hostname;
   std::string start_time;  // ISO 8601, UTC
   std::string end_time;    // empty while running

@@ -19,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "agent/mlp.h"
 #include "reports/atomic_file.h"
 #include "reports/run_directory.h"
 #include "tests/cli_test_util.h"
@@ -579,6 +580,31 @@ TEST(Resume, TheTemporariesAKilledRunLeftAreRemovedAndTheUsersFilesKept) {
   EXPECT_NE(r.output.find("removed " + unit.string()), std::string::npos) << r.output;
   EXPECT_EQ(readFile(d / "mine.tmp"), "the user's");
   EXPECT_EQ(readFile(d / "units" / ".skillspace-mine.tmp"), "the user's too");
+  fs::remove_all(d);
+}
+
+TEST(Resume, ARunResumedWhereTheNumericsDifferSaysSoAndTheManifestKeepsTheStartingOnes) {
+  const fs::path d = tempDir("numerics");
+  ASSERT_EQ(runSkillspace("run " + kMultigoal + " --out " + d.string(), stopAfter(2)).code, 3);
+  nlohmann::json manifest = nlohmann::json::parse(readFile(d / "manifest.json"));
+  const std::string here = skillspace::agent::numericsDescription();
+  EXPECT_EQ(manifest.at("numerics"), here);
+  // As if the run had been started on a CPU with other vector instructions.
+  const std::string elsewhere = "compiled for AVX-512+FMA; float GEMM: libxsmm JIT for spr";
+  manifest["numerics"] = elsewhere;
+  skillspace::reports::writeFileAtomic(d / "manifest.json", manifest.dump(2));
+  Result r = runSkillspace("run --resume " + d.string() + " --quiet", stopAfter(1));
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("numerics were \"" + elsewhere + "\", here they are \"" + here + "\""), std::string::npos)
+      << r.output;
+  EXPECT_EQ(nlohmann::json::parse(readFile(d / "manifest.json")).at("numerics"), elsewhere);
+  // Resumed where it was started: no such note.
+  manifest = nlohmann::json::parse(readFile(d / "manifest.json"));
+  manifest["numerics"] = here;
+  skillspace::reports::writeFileAtomic(d / "manifest.json", manifest.dump(2));
+  r = runSkillspace("run --resume " + d.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("numerics were"), std::string::npos) << r.output;
   fs::remove_all(d);
 }
 

@@ -142,6 +142,35 @@ void checkMlpGradients(const std::vector<int>& hidden, std::uint64_t seed) {
   }
 }
 
+TEST(Numerics, NamesTheInstructionsTheBuildWasCompiledForAndItsGemmKernels) {
+  // This test is compiled with the library's flags (-march is a public option), so it sees the library's macros.
+  bool avx512 = false, avx2 = false, fma = false;
+#ifdef __AVX512F__
+  avx512 = true;
+#endif
+#ifdef __AVX2__
+  avx2 = true;
+#endif
+#ifdef __FMA__
+  fma = true;
+#endif
+  const std::string d = skillspace::agent::numericsDescription();
+  const std::string lead = "compiled for ", mid = "; float GEMM: ";
+  ASSERT_EQ(d.rfind(lead, 0), 0u) << d;
+  const auto at = d.find(mid);
+  ASSERT_NE(at, std::string::npos) << d;
+  std::string isa = d.substr(lead.size(), at - lead.size());
+  const bool plus_fma = isa.size() > 4 && isa.substr(isa.size() - 4) == "+FMA";
+  EXPECT_EQ(plus_fma, fma) << d;
+  if (plus_fma) isa.resize(isa.size() - 4);
+  EXPECT_EQ(isa == "AVX-512", avx512) << d;         // the widest the compiler was allowed
+  EXPECT_EQ(isa == "AVX2", avx2 && !avx512) << d;
+  const std::string gemm = d.substr(at + mid.size()), jit = "libxsmm JIT for ";
+  // Eigen's kernels, or libxsmm's with the target it chose named.
+  EXPECT_TRUE(gemm == "Eigen" || (gemm.rfind(jit, 0) == 0 && gemm.size() > jit.size())) << d;
+  EXPECT_EQ(skillspace::agent::numericsDescription(), d);  // the same for the whole process
+}
+
 TEST(Elu, IsTheIdentityForPositiveInputsAndExpMinusOneOtherwise) {
   MatrixD z(1, 4);
   z << 2.0, 0.5, -1.0, -30.0;
