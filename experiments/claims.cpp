@@ -76,7 +76,7 @@ Evidence judgeGoalsCovered(const fs::path& dir, const Claim& claim) {
   const double med = median(e.per_seed);
   e.reproduced = e.available && med >= claim.target;
   std::ostringstream text;
-  text << "median " << med << " goals; per seed " << join(e.per_seed);
+  text << "median " << med << (med == 1 ? " goal" : " goals") << "; per seed " << join(e.per_seed);
   e.text = text.str();
   return e;
 }

@@ -70,6 +70,9 @@ TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
   // an even count: the mean of the middle two (3.5 < 4)
   writeCoverage(d, {4, 4, 3, 3});
   EXPECT_FALSE(bernoulli.judge(d, bernoulli).reproduced);
+  // one goal is singular
+  writeCoverage(d, {2, 1, 1});
+  EXPECT_EQ(bernoulli.judge(d, bernoulli).text, "median 1 goal; per seed 2, 1, 1");
   fs::remove_all(d);
 }
 
