@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <system_error>
 
 #include "experiments/didactic.h"
 #include "experiments/manipulation_transfer.h"
@@ -50,7 +52,7 @@ std::string join(const std::vector<double>& x) {
   return s.str();
 }
 
-std::vector<double> values(const std::map<std::string, double>& per_seed) {
+std::vector<double> values(const PerSeed<double>& per_seed) {
   std::vector<double> x;
   for (const auto& [seed, v] : per_seed) x.push_back(v);
   return x;
@@ -185,10 +187,22 @@ std::string paperValue(const std::string& study, const std::string& variant, con
   return fallback;
 }
 
-std::map<std::string, double> goalsCoveredPerSeed(const fs::path& dir, const std::string& variant, double min_fraction) {
+bool SeedOrder::operator()(const std::string& a, const std::string& b) const {
+  const auto whole = [](const std::string& s, long long& v) {
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    return !s.empty() && ec == std::errc() && end == s.data() + s.size();
+  };
+  long long x = 0, y = 0;
+  const bool wa = whole(a, x), wb = whole(b, y);
+  if (wa && wb) return x != y ? x < y : a < b;  // "7" and "07" stay two keys
+  if (wa != wb) return wa;
+  return a < b;
+}
+
+PerSeed<double> goalsCoveredPerSeed(const fs::path& dir, const std::string& variant, double min_fraction) {
   const auto cov = reports::readCsv(dir / "coverage.csv");
   const auto cv = cov.column("variant"), cs = cov.column("seed"), cg = cov.column("goal"), cf = cov.column("fraction");
-  std::map<std::string, double> n;
+  PerSeed<double> n;
   for (const auto& r : cov.rows) {
     if (r[cv] != variant) continue;
     double& k = n[r[cs]];  // a seed with no covered goal still gets its 0
@@ -197,7 +211,7 @@ std::map<std::string, double> goalsCoveredPerSeed(const fs::path& dir, const std
   return n;
 }
 
-std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
+PerSeed<std::map<std::string, std::map<int, int>>> codeEndGoals(
     const fs::path& dir, const std::string& variant, const std::vector<analysis::GoalRegion>& goals) {
   const auto tr = reports::readCsv(dir / "trajectories.csv");
   const auto cv = tr.column("variant"), cs = tr.column("seed"), cr = tr.column("rollout"), ct = tr.column("t"),
@@ -216,7 +230,7 @@ std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
     auto it = last.find(key);
     if (it == last.end() || t > it->second.first) last[key] = {t, k};
   }
-  std::map<std::string, std::map<std::string, std::map<int, int>>> out;
+  PerSeed<std::map<std::string, std::map<int, int>>> out;
   for (const auto& [key, tk] : last) {
     const auto& r = tr.rows[tk.second];
     std::string code;
@@ -227,7 +241,7 @@ std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
   return out;
 }
 
-std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const fs::path& dir) {
+PerSeed<std::map<int, double>> finalKlFromFirstTask(const fs::path& dir) {
   const auto kl = reports::readCsv(dir / "kl.csv");
   const auto cs = kl.column("seed"), cu = kl.column("update"), ci = kl.column("task_i"), cj = kl.column("task_j"),
              ck = kl.column("kl");
@@ -238,7 +252,7 @@ std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const fs::path
     if (num(r[cu]) > l.first) l = {num(r[cu]), {}};
     if (num(r[cu]) == l.first) l.second[int(num(r[cj]))] = num(r[ck]);
   }
-  std::map<std::string, std::map<int, double>> out;
+  PerSeed<std::map<int, double>> out;
   for (const auto& [seed, l] : last) out[seed] = l.second;
   return out;
 }
@@ -263,8 +277,8 @@ std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const st
   return d;
 }
 
-std::map<std::string, double> meanInferenceErrorPerSeed(const fs::path& dir, const std::string& variant,
-                                                        const std::string& column) {
+PerSeed<double> meanInferenceErrorPerSeed(const fs::path& dir, const std::string& variant,
+                                          const std::string& column) {
   const auto ie = reports::readCsv(dir / "inference_error.csv");
   const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column(column);
   std::map<std::string, std::pair<double, int>> acc;
@@ -274,7 +288,7 @@ std::map<std::string, double> meanInferenceErrorPerSeed(const fs::path& dir, con
     a.first += num(r[ce]);
     a.second += 1;
   }
-  std::map<std::string, double> out;
+  PerSeed<double> out;
   for (const auto& [seed, a] : acc) out[seed] = a.first / a.second;
   return out;
 }

@@ -48,19 +48,28 @@ std::string paperValue(const std::string& study, const std::string& variant, con
 
 // --- the metrics (each reads the CSV columns by name; reports/README.md documents them) ---------------
 
+// Orders seed labels (the CSVs' seed column) as numbers, "2" before "10", so that per-seed lists read in seed
+// order; a label that is not a whole number sorts after those that are, as text.
+struct SeedOrder {
+  bool operator()(const std::string& a, const std::string& b) const;
+};
+// seed label -> V, in seed order
+template <class V>
+using PerSeed = std::map<std::string, V, SeedOrder>;
+
 // multigoal: per seed, the number of goals that at least `min_fraction` of the final rollouts ended in
 // (coverage.csv). Seeds that covered none count 0.
-std::map<std::string, double> goalsCoveredPerSeed(const std::filesystem::path& dir, const std::string& variant,
+PerSeed<double> goalsCoveredPerSeed(const std::filesystem::path& dir, const std::string& variant,
                                                   double min_fraction);
 // multigoal: where the final rollouts of each z end (trajectories.csv, the last t of each rollout). Per seed,
 // per code (the rollout's z components, each rounded to an integer, joined by ","; meant for the Bernoulli, whose
 // z is binary), the number of rollouts ending in goal g (analysis::goalReached of the last position; -1: none).
-std::map<std::string, std::map<std::string, std::map<int, int>>> codeEndGoals(
+PerSeed<std::map<std::string, std::map<int, int>>> codeEndGoals(
     const std::filesystem::path& dir, const std::string& variant, const std::vector<analysis::GoalRegion>& goals);
 // duplicate-tasks: per seed, the last report's KL(p(z|t1) ‖ p(z|tj)) for j = 1, 2, 3 (kl.csv, 0-based j).
-std::map<std::string, std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
+PerSeed<std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
 // two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.
-std::map<std::string, double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
+PerSeed<double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
                                                         const std::string& column);
 
 // duplicate-tasks, over the seeds whose last report has all three: KL(t1‖t3), min(KL(t1‖t2), KL(t1‖t4)), and

@@ -319,7 +319,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   const auto ret = reports::readCsv(dir / "returns.csv");
   {
     const auto cv = ret.column("variant"), cs = ret.column("seed"), ce = ret.column("env_steps"), cr = ret.column("return_mean");
-    std::map<std::string, std::map<std::string, std::pair<double, std::vector<double>>>> last;  // variant -> seed -> (steps, returns)
+    std::map<std::string, PerSeed<std::pair<double, std::vector<double>>>> last;  // variant -> seed -> (steps, returns)
     for (const auto& r : ret.rows) {
       auto& l = last[r[cv]][r[cs]];
       const double steps = num(r[ce]);
@@ -549,7 +549,7 @@ class TwoGoal final : public Didactic {
   void studyRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const override {
     for (const char* column : {"abs_error_scaled", "abs_error"}) {
       const bool scaled = std::string(column) == "abs_error_scaled";
-      std::map<std::string, std::map<std::string, double>> per_seed;
+      std::map<std::string, PerSeed<double>> per_seed;
       for (const auto& v : c.variantNames()) {
         per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
         std::vector<double> x;

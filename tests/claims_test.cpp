@@ -56,6 +56,22 @@ TEST(Claims, EveryClaimHasItsWordsPaperValueRuleAndMetric) {
   EXPECT_EQ(paperValue("multigoal", "no-such-variant", "-"), "-");
 }
 
+TEST(Claims, SeedLabelsSortAsNumbersAndOtherLabelsAfterThem) {
+  const SeedOrder before;
+  EXPECT_TRUE(before("2", "10"));
+  EXPECT_FALSE(before("10", "2"));
+  EXPECT_FALSE(before("10", "10"));
+  EXPECT_TRUE(before("10", "a"));  // a whole number before any other label
+  EXPECT_FALSE(before("a", "10"));
+  EXPECT_TRUE(before("a", "b"));
+  EXPECT_TRUE(before("-1", "0"));
+  EXPECT_TRUE(before("7", "07") != before("07", "7"));  // two labels, one order
+  const PerSeed<int> m = {{"10", 0}, {"9", 0}, {"1", 0}, {"seed", 0}, {"2", 0}};
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : m) keys.push_back(k);
+  EXPECT_EQ(keys, (std::vector<std::string>{"1", "2", "9", "10", "seed"}));
+}
+
 TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
   const fs::path d = freshDir("multigoal");
   const Claim& bernoulli = claim("multigoal", "bernoulli", "4 of 4");
@@ -70,6 +86,9 @@ TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
   // an even count: the mean of the middle two (3.5 < 4)
   writeCoverage(d, {4, 4, 3, 3});
   EXPECT_FALSE(bernoulli.judge(d, bernoulli).reproduced);
+  // seeds listed in seed order, 10 and 11 after 9 (not after 1, as text would sort them)
+  writeCoverage(d, {4, 3, 2, 1, 0, 1, 2, 3, 4, 3, 0, 2});
+  EXPECT_EQ(bernoulli.judge(d, bernoulli).per_seed, (std::vector<double>{4, 3, 2, 1, 0, 1, 2, 3, 4, 3, 0, 2}));
   // one goal is singular
   writeCoverage(d, {2, 1, 1});
   EXPECT_EQ(bernoulli.judge(d, bernoulli).text, "median 1 goal; per seed 2, 1, 1");
