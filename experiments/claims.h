@@ -60,7 +60,7 @@ using PerSeed = std::map<std::string, V, SeedOrder>;
 // multigoal: per seed, the number of goals that at least `min_fraction` of the final rollouts ended in
 // (coverage.csv). Seeds that covered none count 0.
 PerSeed<double> goalsCoveredPerSeed(const std::filesystem::path& dir, const std::string& variant,
-                                                  double min_fraction);
+                                    double min_fraction);
 // multigoal: where the final rollouts of each z end (trajectories.csv, the last t of each rollout). Per seed,
 // per code (the rollout's z components, each rounded to an integer, joined by ","; meant for the Bernoulli, whose
 // z is binary), the number of rollouts ending in goal g (analysis::goalReached of the last position; -1: none).
@@ -70,7 +70,7 @@ PerSeed<std::map<std::string, std::map<int, int>>> codeEndGoals(
 PerSeed<std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
 // two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.
 PerSeed<double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
-                                                        const std::string& column);
+                                          const std::string& column);
 
 // duplicate-tasks, over the seeds whose last report has all three: KL(t1‖t3), min(KL(t1‖t2), KL(t1‖t4)), and
 // in how many of them the first is the smaller.
