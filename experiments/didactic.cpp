@@ -455,14 +455,11 @@ class Multigoal final : public Didactic {
     for (std::size_t g = 0; g < goals.size(); ++g) md << (g ? "," : "") << " " << g << " at (" << at(goals[g].x) << ", " << at(goals[g].y) << ")";
     md << "; \"none\" outside every goal). Two codes in one goal leave a goal uncovered.\n\n"
        << "| seed | code: goal × rollouts | goals with more than one code |\n|---|---|---|\n";
-    std::vector<std::pair<long long, std::string>> seeds;
-    for (const auto& [s, codes] : ends) seeds.push_back({std::stoll(s), s});
-    std::sort(seeds.begin(), seeds.end());
-    for (const auto& [n, s] : seeds) {
+    for (const auto& [s, codes] : ends) {  // in seed order (PerSeed)
       std::ostringstream row, shared;
       std::map<int, std::vector<std::string>> by_goal;  // goal -> the codes most of whose rollouts end there
       bool first = true;
-      for (const auto& [code, goals] : ends.at(s)) {
+      for (const auto& [code, goals] : codes) {
         row << (first ? "" : "; ") << "(" << code << "):";
         first = false;
         int best = -1, best_n = -1;
