@@ -509,7 +509,7 @@ class ManipulationPretrain final : public ConfiguredStudy<ManipulationPretrainCo
       for (const auto variant : c.variants) {
         if (variant == agent::Variant::kTaskId) continue;
         const std::string p = toString(pair), v = toString(variant);
-        std::map<std::string, std::pair<double, double>> last;  // seed -> (update, KL(t1‖t2))
+        PerSeed<std::pair<double, double>> last;  // seed -> (update, KL(t1‖t2)), in seed order
         for (const auto& r : kl.rows)
           if (r[kl.column("pair")] == p && r[kl.column("variant")] == v && r[kl.column("task_i")] == "0") {
             auto& l = last[r[kl.column("seed")]];
@@ -517,7 +517,7 @@ class ManipulationPretrain final : public ConfiguredStudy<ManipulationPretrainCo
           }
         std::vector<double> k;
         for (const auto& [s, l] : last) k.push_back(l.second);
-        std::map<std::string, std::pair<double, int>> raw, scaled;
+        PerSeed<std::pair<double, int>> raw, scaled;
         for (const auto& r : ie.rows)
           if (r[ie.column("pair")] == p && r[ie.column("variant")] == v) {
             auto& a = raw[r[ie.column("seed")]];
