@@ -71,6 +71,7 @@ inline void checkLearnerFits(const LearnerConfig& c, const LearnerShape& s, cons
   const std::int64_t dz = c.hasLatent() ? c.embedding.z_size : 0;
   const std::int64_t S = s.observation_size, A = s.action_size, T = s.task_count;
   const std::int64_t critic_in = S + A + dz + T;
+  const std::int64_t q_in = S * (c.inference.history + 1) + (c.inference.reads_action ? A : 0);
   struct Net {
     const char* key;
     std::int64_t params;
@@ -78,7 +79,7 @@ inline void checkLearnerFits(const LearnerConfig& c, const LearnerShape& s, cons
   const Net nets[] = {{"policy.hidden", detail::mlpParams(S + std::max(dz, T), c.policy.hidden, 2 * A)},
                       {"critic.hidden", detail::mlpParams(critic_in, c.critic.hidden, 1)},
                       {"inference.hidden",
-                       detail::mlpParams(S * (c.inference.history + 1) + A, c.inference.hidden, 2 * std::max<std::int64_t>(dz, 1))}};
+                       detail::mlpParams(q_in, c.inference.hidden, 2 * std::max<std::int64_t>(dz, 1))}};
   for (const Net& n : nets)
     if (n.params > kIntMax)
       throw std::invalid_argument("config: " + p + n.key + " gives a network of " + std::to_string(n.params) +
@@ -93,6 +94,7 @@ inline std::int64_t estimateLearnerBytes(const LearnerConfig& c, const LearnerSh
   const std::int64_t dz = c.hasLatent() ? c.embedding.z_size : 0;
   const std::int64_t S = s.observation_size, A = s.action_size, T = s.task_count;
   const std::int64_t H = c.inference.history;
+  const std::int64_t q_in = S * (H + 1) + (c.inference.reads_action ? A : 0);  // [s^H; a] or s^H
   const std::int64_t BN = std::int64_t(c.batch_size) * c.retrace.sequence_length;
   const std::int64_t MBN = learnerMaxColumns(c);
   const std::int64_t critic_in = S + A + dz + T;
@@ -102,7 +104,7 @@ inline std::int64_t estimateLearnerBytes(const LearnerConfig& c, const LearnerSh
   floats += double(detail::mlpParams(S + std::max(dz, T), c.policy.hidden, 2 * A)) * (threads + 1);  // snapshots
   floats += double(detail::mlpFloats(critic_in, c.critic.hidden, 1, BN, true));
   floats += double(detail::mlpFloats(critic_in, c.critic.hidden, 1, MBN, false));  // the target critic
-  if (dz > 0) floats += double(detail::mlpFloats(S * (H + 1) + A, c.inference.hidden, 2 * dz, BN, true));
+  if (dz > 0) floats += double(detail::mlpFloats(q_in, c.inference.hidden, 2 * dz, BN, true));
   floats += double(c.replay.capacity) * double(S + A + dz + 4);  // s, u, z, r, log b(u), log b(z), valid
   floats += double(BN) * double(S * (H + 2) + A + dz + 8);       // the sampled batch
   floats += double(MBN) * double(A + 4);                         // the action samples and their log-densities

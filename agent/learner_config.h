@@ -117,9 +117,13 @@ struct InferenceConfig {
   std::vector<int> hidden = {100, 100};  // Table 1
   double learning_rate = 1e-4;
   int history = 3;            // H
+  // true: q reads [s^H; a_i], the paper's q_ψ(z|a, s^H) of eq. 3. false: q reads the segment of states s^H
+  // alone, as in the paper's Fig. 1 ("a segment of states is collected and fed into the inference
+  // network"), so that z is inferred from where the skill goes, not from the action that produced it.
+  bool reads_action = true;
   double log_std_min = -5.0;  // docs/DESIGN.md: [-5, 2]
   double log_std_max = 2.0;
-  // Standard deviation of Gaussian noise added to q's input [s^H; a], in the inputs' own units, wherever the
+  // Standard deviation of Gaussian noise added to q's input [s^H; a] (or s^H), in the inputs' own units, wherever the
   // learner evaluates q (the α2 reward and eq. 6), drawn afresh each update. 0: the paper's q. A positive
   // value makes q a coarse observer: z must change behaviour by more than the noise to be inferred, instead
   // of by action nuances that a noise-free q reads (experiments/RESULTS.md, "multigoal: what q reads").
@@ -137,6 +141,7 @@ struct InferenceConfig {
     v.field("hidden", hidden, 1, 4096);
     v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("history", history, 0, 100);
+    v.field("reads_action", reads_action);
     v.field("log_std_min", log_std_min, -20.0, 20.0);
     v.field("log_std_max", log_std_max, -20.0, 20.0);
     v.field("input_noise", input_noise, 0.0, 1e3);

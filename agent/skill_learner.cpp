@@ -83,7 +83,8 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
       embedding_.weights(0).bottomRows(dz_).setZero();
       embedding_.bias(0).tail(dz_).setConstant(Scalar(config_.embedding.init_log_std));
     }
-    inference_ = Mlp<Scalar>(S_ * (H + 1) + A_, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
+    const int q_in = S_ * (H + 1) + (config_.inference.reads_action ? A_ : 0);  // [s^H; a] or s^H
+    inference_ = Mlp<Scalar>(q_in, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
     inference_.init(rng_);
     embedding_adam_ = Adam<Scalar>(embedding_.paramCount(), AdamConfig{config_.embedding.learning_rate});
     inference_adam_ = Adam<Scalar>(inference_.paramCount(), AdamConfig{config_.inference.learning_rate});
@@ -228,9 +229,9 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   // log q_ψ(z|a_j, s_j^H) of the replayed z, with the current ψ (for r̂ and, in computeInferenceGradient, eq. 6)
   row_a_.setZero();
   if (dz_ > 0) {
-    auto hist_in = inference_.inputBuffer(BN);  // [s^H; u]
+    auto hist_in = inference_.inputBuffer(BN);  // [s^H; u], or s^H without inference.reads_action
     hist_in.topRows(batch.s_history.rows()) = batch.s_history.template cast<Scalar>();
-    hist_in.bottomRows(A_) = u_;
+    if (config_.inference.reads_action) hist_in.bottomRows(A_) = u_;
     if (config_.inference.input_noise > 0) {  // the coarse observer of inference.input_noise
       SKILLSPACE_CHECK(noise.eps_q.rows() == hist_in.rows() && noise.eps_q.cols() == BN,
                        "SkillLearner: eps_q must have q's input rows x BN columns");
@@ -667,7 +668,7 @@ typename SkillLearnerT<Scalar>::Vector SkillLearnerT<Scalar>::inferenceMean(cons
   if (dz_ == 0) return Vector();
   Matrix x(inference_.inputSize(), 1);
   x.col(0).head(s_history.size()) = s_history;
-  x.col(0).tail(A_) = action;
+  if (config_.inference.reads_action) x.col(0).tail(A_) = action;
   const Matrix raw = inference_.forward(x);
   if (!bernoulli_) return raw.col(0).head(dz_);
   Matrix p(dz_, 1);
