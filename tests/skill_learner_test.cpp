@@ -258,6 +258,30 @@ TEST(SkillLearner, InferenceInputNoiseIsQsInputShiftedByTheDrawnNoise) {
   }
 }
 
+TEST(SkillLearner, InferenceWithoutTheActionReadsTheStatesAlone) {
+  // inference.reads_action = false: q's input is s^H alone (S (H + 1) rows), so log q and ψ's gradient do not
+  // change when the batch's actions do, while the default q on [s^H; a] does change. Eq. 6's gradient still
+  // matches the central differences.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture a(family, "embedding", [](LearnerConfig& c) { c.inference.reads_action = false; });
+    GradFixture b(family);
+    const Eigen::Index hs = a.batch.s_history.rows();
+    EXPECT_EQ(a.learner->inferenceNet().inputSize(), hs) << family;
+    EXPECT_EQ(b.learner->inferenceNet().inputSize(), hs + a.batch.u.rows()) << family;
+    EXPECT_LE(gradientError(*a.learner, a.learner->inferenceNet(), Loss::kInference, a.batch, a.noise), 1e-5) << family;
+    const UpdateStats a0 = a.learner->computeGradients(a.batch, a.noise);
+    const Eigen::VectorXd ga0 = a.learner->inferenceNet().grads();
+    const UpdateStats b0 = b.learner->computeGradients(b.batch, b.noise);
+    a.batch.u.array() += 0.7f;
+    b.batch.u.array() += 0.7f;
+    const UpdateStats a1 = a.learner->computeGradients(a.batch, a.noise);
+    const UpdateStats b1 = b.learner->computeGradients(b.batch, b.noise);
+    EXPECT_EQ(a1.inference_log_likelihood, a0.inference_log_likelihood) << family;
+    EXPECT_EQ(a.learner->inferenceNet().grads(), ga0) << family;
+    EXPECT_GT(std::abs(b1.inference_log_likelihood - b0.inference_log_likelihood), 1e-4) << family;
+  }
+}
+
 TEST(LearnerConfig, InputNoiseRampGoesLinearlyFromZeroToInputNoise) {
   InferenceConfig c;
   c.input_noise = 0.2;
