@@ -1,5 +1,6 @@
 #include "analysis/inference_error.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace skillspace::analysis {
@@ -24,5 +25,7 @@ std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Ei
     e[t] = ((inferred.col(t) - z).cwiseAbs().array() / sigma.array()).mean();
   return e;
 }
+
+double taskMeanPredictorScaledError() { return std::sqrt(2.0 / 3.14159265358979323846); }
 
 }  // namespace skillspace::analysis

@@ -24,4 +24,10 @@ std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Ei
 std::vector<double> calcInferenceError(const Eigen::MatrixXd& inferred, const Eigen::VectorXd& z,
                                        const Eigen::VectorXd& sigma);
 
+// The σ-scaled error of a predictor that knows only the task's mean μ_t, for a Gaussian p(z|t): with
+// z = μ_t + σ ε, |μ_t − z| / σ = |ε|, whose expectation is √(2/π) ≈ 0.798 in every dimension. An inference
+// network that reads nothing of z from behaviour cannot do better on average; one whose error is below this
+// reads z from the behaviour. (Its raw-units counterpart depends on σ, so there is none.)
+double taskMeanPredictorScaledError();
+
 }  // namespace skillspace::analysis

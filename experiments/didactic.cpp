@@ -570,6 +570,19 @@ class TwoGoal final : public Didactic {
            << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
            << " | " << a.n << " |\n";
       }
+      // The reference a q must beat to have read z from behaviour at all: the task-mean predictor's √(2/π)
+      if (scaled) {
+        const double ref = analysis::taskMeanPredictorScaledError();
+        std::ostringstream r;
+        r << std::setprecision(3) << ref;
+        md << "| σ-scaled error of a predictor that knows only the task's mean μ_t, √(2/π); seeds below it | – | – | "
+           << r.str();
+        for (const auto& [v, errors] : per_seed) {
+          const auto below = std::count_if(errors.begin(), errors.end(), [&](const auto& e) { return e.second < ref; });
+          md << "; " << v << " " << below << " of " << errors.size();
+        }
+        md << " | " << (per_seed.empty() ? 0 : per_seed.begin()->second.size()) << " |\n";
+      }
     }
   }
   // The inference error along an episode

@@ -106,6 +106,23 @@ TEST(InferenceError, AveragesAbsoluteErrorOverDimensions) {
   EXPECT_THROW(calcInferenceError(q, Eigen::Vector3d::Zero()), std::invalid_argument);
 }
 
+TEST(InferenceError, TheTaskMeanPredictorsScaledErrorMatchesMonteCarlo) {
+  // z ~ N(μ, diag σ²) predicted by μ alone: the σ-scaled error of calcInferenceError averages √(2/π), whatever
+  // μ and σ; the raw error averages σ √(2/π), so it is the σ-scaled one that has a task-free reference.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  const Eigen::Vector3d mu(2.5, -1.0, 0.3), sigma(0.5, 2.0, 0.1);
+  double sum = 0;
+  const int N = 200000;
+  for (int i = 0; i < N; ++i) {
+    const Eigen::Vector3d z = mu + sigma.cwiseProduct(Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    sum += calcInferenceError(Eigen::MatrixXd(mu), z, sigma)[0];
+  }
+  // standard error of the mean: sd(|ε|)/√(3N) ≈ 0.6/775 ≈ 8e-4
+  EXPECT_NEAR(sum / N, taskMeanPredictorScaledError(), 4e-3);
+  EXPECT_NEAR(taskMeanPredictorScaledError(), 0.7979, 1e-4);
+}
+
 TEST(Aggregate, MeanStdAndStudentTInterval) {
   const Aggregate a = aggregate({1, 2, 3, 4, 5});
   EXPECT_DOUBLE_EQ(a.mean, 3);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -229,6 +230,22 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
     const std::string before = skillspace::reports::readFile(d / "summary.md");
     // multigoal's summary says where each Bernoulli code's rollouts end, one row per seed
     EXPECT_EQ(before.find("## Where each code goes (bernoulli)") != std::string::npos, study == "multigoal") << study;
+    if (study == "two-goal") {
+      // the task-mean predictor's row counts, per variant, the seeds whose mean σ-scaled error is below √(2/π)
+      const auto ie = skillspace::reports::readCsv(d / "inference_error.csv");
+      std::string counts = "0.798";
+      for (const std::string v : {"regularized", "unregularized"}) {
+        double sum = 0;
+        int n = 0;
+        for (const auto& row : ie.rows)
+          if (row[ie.column("variant")] == v) sum += std::stod(row[ie.column("abs_error_scaled")]), ++n;
+        ASSERT_GT(n, 0) << v;
+        counts += "; " + v + (sum / n < std::sqrt(2.0 / M_PI) ? " 1 of 1" : " 0 of 1");
+      }
+      EXPECT_NE(before.find("knows only the task's mean μ_t, √(2/π); seeds below it | – | – | " + counts + " | 1 |"),
+                std::string::npos)
+          << counts << "\n" << before;
+    }
     fs::remove(d / "summary.md");
     ASSERT_EQ(runSkillspace("report " + d.string()).code, 0);
     EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before) << study;
