@@ -71,7 +71,7 @@ inline void checkLearnerFits(const LearnerConfig& c, const LearnerShape& s, cons
   const std::int64_t dz = c.hasLatent() ? c.embedding.z_size : 0;
   const std::int64_t S = s.observation_size, A = s.action_size, T = s.task_count;
   const std::int64_t critic_in = S + A + dz + T;
-  const std::int64_t q_in = S * (c.inference.history + 1) + (c.inference.reads_action ? A : 0);
+  const std::int64_t q_in = c.inference.inputSize(S, A);
   struct Net {
     const char* key;
     std::int64_t params;
@@ -94,7 +94,7 @@ inline std::int64_t estimateLearnerBytes(const LearnerConfig& c, const LearnerSh
   const std::int64_t dz = c.hasLatent() ? c.embedding.z_size : 0;
   const std::int64_t S = s.observation_size, A = s.action_size, T = s.task_count;
   const std::int64_t H = c.inference.history;
-  const std::int64_t q_in = S * (H + 1) + (c.inference.reads_action ? A : 0);  // [s^H; a] or s^H
+  const std::int64_t q_in = c.inference.inputSize(S, A);
   const std::int64_t BN = std::int64_t(c.batch_size) * c.retrace.sequence_length;
   const std::int64_t MBN = learnerMaxColumns(c);
   const std::int64_t critic_in = S + A + dz + T;

@@ -6,6 +6,7 @@
 //   embedding.*, policy.*, critic.*, inference.*, retrace.*, replay.*, actor.*, trainer.*
 #pragma once
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -131,6 +132,9 @@ struct InferenceConfig {
   // The noise rises linearly from 0 to input_noise over the first input_noise_ramp_updates learner updates
   // (0: input_noise from the first update), so that a noise-free q can first tell the skills apart.
   int input_noise_ramp_updates = 0;
+  // Rows of q's input for observations of S and actions of A entries: [s_{i-H}; ...; s_i; a_i], or the states
+  // alone without reads_action. The learner, its memory estimate and its size check all use this.
+  std::int64_t inputSize(std::int64_t S, std::int64_t A) const { return S * (history + 1) + (reads_action ? A : 0); }
   // The σ of input_noise after `updates` learner updates (the ramp above).
   double inputNoiseAt(long long updates) const {
     if (input_noise_ramp_updates <= 0 || updates >= input_noise_ramp_updates) return input_noise;

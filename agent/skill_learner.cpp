@@ -73,7 +73,6 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
   critic_.init(rng_);
   critic_target_.copyParamsFrom(critic_);
   if (dz_ > 0) {
-    const int H = config_.inference.history;
     embedding_ = Mlp<Scalar>(T_, {}, bernoulli_ ? dz_ : 2 * dz_, T_);
     embedding_.init(rng_);
     // Gaussian: log-std rows start at embedding.init_log_std (default 0: σ = 1), the means at
@@ -83,7 +82,7 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
       embedding_.weights(0).bottomRows(dz_).setZero();
       embedding_.bias(0).tail(dz_).setConstant(Scalar(config_.embedding.init_log_std));
     }
-    const int q_in = S_ * (H + 1) + (config_.inference.reads_action ? A_ : 0);  // [s^H; a] or s^H
+    const int q_in = static_cast<int>(config_.inference.inputSize(S_, A_));  // [s^H; a] or s^H
     inference_ = Mlp<Scalar>(q_in, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
     inference_.init(rng_);
     embedding_adam_ = Adam<Scalar>(embedding_.paramCount(), AdamConfig{config_.embedding.learning_rate});
