@@ -226,32 +226,7 @@ void SkillLearnerT<Scalar>::computeTargetsAndCriticGradient(const ReplayBatch& b
   row_b_.resize(BN);
 
   // log q_ψ(z|a_j, s_j^H) of the replayed z, with the current ψ (for r̂ and, in computeInferenceGradient, eq. 6)
-  row_a_.setZero();
-  if (dz_ > 0) {
-    auto hist_in = inference_.inputBuffer(BN);  // [s^H; u], or s^H without inference.reads_action
-    hist_in.topRows(batch.s_history.rows()) = batch.s_history.template cast<Scalar>();
-    if (config_.inference.reads_action) hist_in.bottomRows(A_) = u_;
-    if (config_.inference.input_noise > 0) {  // the coarse observer of inference.input_noise
-      SKILLSPACE_CHECK(noise.eps_q.rows() == hist_in.rows() && noise.eps_q.cols() == BN,
-                       "SkillLearner: eps_q must have q's input rows x BN columns");
-      hist_in += Scalar(config_.inference.inputNoiseAt(updates_)) * noise.eps_q;
-    }
-    inf_raw_ = inference_.forwardBuffered(BN);
-    if (bernoulli_) {
-      Bernoulli<Scalar>::logPmf(cond_b_, inf_raw_, row_a_);
-    } else {
-      inf_mu_ = inf_raw_.topRows(dz_);
-      inf_log_std_.resize(dz_, BN);
-      Clamp<Scalar>::forward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
-                             Scalar(config_.inference.log_std_max), inf_log_std_);
-      DiagGaussian<Scalar>::logDensity(cond_b_, inf_mu_, inf_log_std_, row_a_);
-      stats.inference_log_std_at_bound =
-          double(Clamp<Scalar>::countAtBound(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
-                                             Scalar(config_.inference.log_std_max))) /
-          double(dz_ * BN);
-    }
-    stats.inference_log_likelihood = maskedMean(row_a_, batch.valid, n_valid);
-  }
+  inferenceForward(batch, &noise, stats);
 
   // log p_φ(z|t) of the replayed z with the current φ: the −log p(z|t) of the mutual-information reward, the
   // p(z|t)/b(z|t) of the retrace.z_ratio option, and the I(z; a, s^H | t) estimate of the diagnostics
@@ -495,6 +470,58 @@ double SkillLearnerT<Scalar>::actorPass(const ReplayBatch& batch, const UpdateNo
   return objective;
 }
 
+
+template <typename Scalar>
+void SkillLearnerT<Scalar>::inferenceForward(const ReplayBatch& batch, const UpdateNoise<Scalar>* noise,
+                                             UpdateStats& stats) {
+  // row_a_ = log q_ψ(z|a_j, s_j^H) per column, with the batch's z in cond_b_ and its actions in u_; inf_raw_,
+  // inf_mu_, inf_log_std_ keep the forward for computeInferenceGradient. noise: q's input noise (null: none).
+  const int BN = batch.columns();
+  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
+  row_a_.resize(BN);
+  row_a_.setZero();
+  if (dz_ == 0) return;
+  auto hist_in = inference_.inputBuffer(BN);  // [s^H; u], or s^H without inference.reads_action
+  hist_in.topRows(batch.s_history.rows()) = batch.s_history.template cast<Scalar>();
+  if (config_.inference.reads_action) hist_in.bottomRows(A_) = u_;
+  if (noise && config_.inference.input_noise > 0) {  // the coarse observer of inference.input_noise
+    SKILLSPACE_CHECK(noise->eps_q.rows() == hist_in.rows() && noise->eps_q.cols() == BN,
+                     "SkillLearner: eps_q must have q's input rows x BN columns");
+    hist_in += Scalar(config_.inference.inputNoiseAt(updates_)) * noise->eps_q;
+  }
+  inf_raw_ = inference_.forwardBuffered(BN);
+  if (bernoulli_) {
+    Bernoulli<Scalar>::logPmf(cond_b_, inf_raw_, row_a_);
+  } else {
+    inf_mu_ = inf_raw_.topRows(dz_);
+    inf_log_std_.resize(dz_, BN);
+    Clamp<Scalar>::forward(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
+                           Scalar(config_.inference.log_std_max), inf_log_std_);
+    DiagGaussian<Scalar>::logDensity(cond_b_, inf_mu_, inf_log_std_, row_a_);
+    stats.inference_log_std_at_bound =
+        double(Clamp<Scalar>::countAtBound(inf_raw_.bottomRows(dz_), Scalar(config_.inference.log_std_min),
+                                           Scalar(config_.inference.log_std_max))) /
+        double(dz_ * BN);
+  }
+  stats.inference_log_likelihood = maskedMean(row_a_, batch.valid, n_valid);
+}
+
+template <typename Scalar>
+double SkillLearnerT<Scalar>::fitInference(const ReplayBatch& batch) {
+  SKILLSPACE_CHECK(dz_ > 0, "SkillLearner::fitInference: the learner has no latent, so no inference network");
+  SKILLSPACE_CHECK(batch.s.rows() == S_ && batch.u.rows() == A_ && batch.z.rows() == dz_,
+                   "SkillLearner::fitInference: the batch's state, action or z size differs from the learner's");
+  UpdateStats stats;
+  u_ = batch.u.cast<Scalar>();
+  latentFromBatch(batch, cond_b_);
+  inference_.zeroGrad();
+  inferenceForward(batch, nullptr, stats);
+  computeInferenceGradient(batch, stats);
+  const bool finite = std::isfinite(stats.inference_log_likelihood) &&
+                      std::isfinite((inference_.grads().array() * Scalar(0)).sum());
+  if (finite) inference_adam_.step(inference_.params(), inference_.grads());
+  return stats.inference_log_likelihood;
+}
 
 template <typename Scalar>
 void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats) {

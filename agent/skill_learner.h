@@ -123,6 +123,13 @@ class SkillLearnerT {
   void computeActorGradient(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, UpdateStats& stats);
   void computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats);
 
+  // Fits q_ψ alone to a batch: one Adam step of eq. 6 (max mean log q_ψ(z|a, s^H) of the batch's stored z), with
+  // no input noise, every other network unchanged. Returns the batch's mean log q before the step. For a probe:
+  // a fresh learner's q fitted to rollouts of a trained policy (experiments/didactic.h, probe_rollouts).
+  // A non-finite loss or gradient leaves ψ unchanged. Needs a latent and the learner's batch shapes (aborts
+  // otherwise, as for update()).
+  double fitInference(const ReplayBatch& batch);
+
   // --- queries (transfer, studies, evaluation) ---
   int observationSize() const { return S_; }
   int actionSize() const { return A_; }
@@ -180,7 +187,10 @@ class SkillLearnerT {
                    Eigen::Ref<Matrix> x) const;
   void headToDistribution(const Eigen::Ref<const Matrix>& raw, Matrix& mean, Matrix& log_std) const;
   void latentFromBatch(const ReplayBatch& batch, Matrix& cond) const;
-  void embeddingForward(Matrix& params_per_task) const;  // on a mutable copy: const queries
+  void embeddingForward(Matrix& params_per_task) const;
+  // log q_ψ(z|a, s^H) of the batch's z into row_a_ (cond_b_ and u_ set from the batch first); noise: q's input
+  // noise, or null for none. Keeps the forward for computeInferenceGradient.
+  void inferenceForward(const ReplayBatch& batch, const UpdateNoise<Scalar>* noise, UpdateStats& stats);  // on a mutable copy: const queries
   static double forwardFlops(const Mlp<Scalar>& net, int columns);
   static double backwardFlops(const Mlp<Scalar>& net, int columns, Backprop what);
   double actorPass(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, const Matrix& cond, Backprop policy_mode);

@@ -268,9 +268,9 @@ DuplicateKl duplicateKl(const fs::path& dir) {
   return out;
 }
 
-std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const std::string& column) {
-  const auto reg = meanInferenceErrorPerSeed(dir, "regularized", column);
-  const auto unreg = meanInferenceErrorPerSeed(dir, "unregularized", column);
+std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const std::string& column, const std::string& q) {
+  const auto reg = meanInferenceErrorPerSeed(dir, "regularized", column, q);
+  const auto unreg = meanInferenceErrorPerSeed(dir, "unregularized", column, q);
   std::vector<double> d;
   for (const auto& [seed, v] : reg)
     if (unreg.count(seed)) d.push_back(v - unreg.at(seed));
@@ -278,12 +278,13 @@ std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const st
 }
 
 PerSeed<double> meanInferenceErrorPerSeed(const fs::path& dir, const std::string& variant,
-                                          const std::string& column) {
-  const auto ie = reports::readCsv(dir / "inference_error.csv");
+                                          const std::string& column, const std::string& q) {
+  const auto ie = reports::readCsv(dir / (q.empty() ? "inference_error.csv" : "inference_probe.csv"));
   const auto cv = ie.column("variant"), cs = ie.column("seed"), ce = ie.column(column);
+  const auto cq = q.empty() ? cv : ie.column("q");
   std::map<std::string, std::pair<double, int>> acc;
   for (const auto& r : ie.rows) {
-    if (r[cv] != variant) continue;
+    if (r[cv] != variant || (!q.empty() && r[cq] != q)) continue;
     auto& a = acc[r[cs]];
     a.first += num(r[ce]);
     a.second += 1;

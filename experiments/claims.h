@@ -68,9 +68,10 @@ PerSeed<std::map<std::string, std::map<int, int>>> codeEndGoals(
     const std::filesystem::path& dir, const std::string& variant, const std::vector<analysis::GoalRegion>& goals);
 // duplicate-tasks: per seed, the last report's KL(p(z|t1) ‖ p(z|tj)) for j = 1, 2, 3 (kl.csv, 0-based j).
 PerSeed<std::map<int, double>> finalKlFromFirstTask(const std::filesystem::path& dir);
-// two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv.
+// two-goal: per seed, the mean of `column` (abs_error or abs_error_scaled) of inference_error.csv; with `q`
+// (fresh | learner), of that q's rows of inference_probe.csv (the fresh-q probe) instead.
 PerSeed<double> meanInferenceErrorPerSeed(const std::filesystem::path& dir, const std::string& variant,
-                                          const std::string& column);
+                                          const std::string& column, const std::string& q = "");
 
 // duplicate-tasks, over the seeds whose last report has all three: KL(t1‖t3), min(KL(t1‖t2), KL(t1‖t4)), and
 // in how many of them the first is the smaller.
@@ -79,8 +80,9 @@ struct DuplicateKl {
   int smallest = 0;
 };
 DuplicateKl duplicateKl(const std::filesystem::path& dir);
-// two-goal: per seed run with both variants, regularized − unregularized mean `column`.
-std::vector<double> pairedInferenceErrorDifference(const std::filesystem::path& dir, const std::string& column);
+// two-goal: per seed run with both variants, regularized − unregularized mean `column` (`q` as above).
+std::vector<double> pairedInferenceErrorDifference(const std::filesystem::path& dir, const std::string& column,
+                                                   const std::string& q = "");
 
 // The median (the mean of the middle two for an even count); NaN when empty.
 double median(std::vector<double> x);

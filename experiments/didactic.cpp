@@ -88,15 +88,20 @@ Eigen::VectorXf historySegment(const Eigen::MatrixXf& obs, int i, int H) {
 }  // namespace
 
 EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& learner, const agent::Episode& ep) {
+  return episodeInferenceError(learner, learner, ep);
+}
+
+EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& q_source, const agent::SkillLearner& learner,
+                                            const agent::Episode& ep) {
   EpisodeInferenceError e;
   if (!learner.config().hasLatent() || ep.z.size() == 0) return e;
   // σ_t per dimension: the embedding's standard deviation for the episode's task (Gaussian σ, Bernoulli √(p(1−p)))
   const Eigen::VectorXd sigma_t = analysis::calcEmbeddingStd(embeddingParamsOf(learner)).col(ep.task);
-  const int H = learner.config().inference.history, steps = ep.length();
+  const int H = q_source.config().inference.history, steps = ep.length();
   const Eigen::VectorXd z = ep.z.col(0).cast<double>();
   Eigen::MatrixXd inferred(z.size(), steps);
   for (int i = 0; i < steps; ++i)
-    inferred.col(i) = learner.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
+    inferred.col(i) = q_source.inferenceMean(historySegment(ep.observations, i, H), ep.actions.col(i)).cast<double>();
   e.raw = analysis::calcInferenceError(inferred, z);
   e.scaled = analysis::calcInferenceError(inferred, z, sigma_t);
   return e;
@@ -105,11 +110,12 @@ EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& learner, 
 namespace {
 
 // The CSV files of a didactic run (reports/README.md); trajectories.csv has one z column per dimension.
-CsvSchema didacticSchema(int dz) {
+// inference_probe.csv only with the fresh-q probe (probe_rollouts > 0).
+CsvSchema didacticSchema(int dz, bool probe) {
   std::vector<std::string> traj_header = {"study", "variant", "seed", "task", "rollout"};
   for (int k = 0; k < dz; ++k) traj_header.push_back("z" + std::to_string(k));
   for (const char* h : {"t", "x", "y"}) traj_header.push_back(h);
-  return {
+  CsvSchema schema = {
       {"returns.csv", {"study", "variant", "seed", "env_steps", "task", "return_mean", "return_std"}},
       {"kl.csv", {"study", "variant", "seed", "update", "task_i", "task_j", "kl"}},
       {"inference_error.csv", {"study", "variant", "seed", "task", "rollout", "step", "abs_error", "abs_error_scaled"}},
@@ -122,6 +128,10 @@ CsvSchema didacticSchema(int dz) {
         "inference_log_likelihood", "clipped_fraction", "skipped_updates", "embedding_entropy_mean",
         "embedding_log_prob", "mutual_information", "alpha2", "max_abs_mean", "params_at_bound",
         "policy_log_std_at_bound", "inference_log_std_at_bound"}}};
+  if (probe)
+    schema.push_back({"inference_probe.csv",
+                      {"study", "variant", "seed", "task", "rollout", "step", "q", "abs_error", "abs_error_scaled"}});
+  return schema;
 }
 
 // What the three didactic studies share: the units (variant × seed), their training, evaluations and final
@@ -162,7 +172,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     const auto& c = config_;
     dynamics::PointMass probe(c.env);
     const int T = probe.spec().task_count;
-    const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
+    const CsvSchema schema = didacticSchema(c.learner.embedding.z_size, c.probe_rollouts > 0);
     const auto layout = dynamics::makeTaskLayout(c.env);
     std::vector<analysis::GoalRegion> goals;
     for (const auto& g : layout.goals) goals.push_back({g.x, g.y, c.env.goal_radius});
@@ -229,6 +239,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
       if (!unit.saved()) evaluate(0);
       trainInChunks(unit, trainer, env, eval_rng, {c.env_steps, c.eval_period, on_metrics, evaluate});
       finalRollouts(trainer, eval_env, eval_rng, study, variant, seed, T, goals, out);
+      if (c.probe_rollouts > 0 && lc.hasLatent()) inferenceProbe(trainer, eval_env, lc, study, variant, seed, T, out);
     });
     runner.writeCsvs();
     if (!ctx.quiet) *ctx.log << name() << ": CSVs written; now summary.md and the figures\n";
@@ -291,6 +302,39 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     out.row("coverage.csv", {study, variant, (long long)seed, (long long)-1, cov.none_fraction});
   }
 
+  // The fresh-q probe (DidacticConfig::probe_rollouts): fit a new q to rollouts of the final policy, then the
+  // inference error of it and of the learner's q on held-out rollouts (inference_probe.csv, q = fresh | learner).
+  // Its own RNG streams, after the final rollouts: nothing else of the run changes.
+  void inferenceProbe(agent::Trainer& trainer, dynamics::PointMass& env, const agent::LearnerConfig& lc,
+                      const std::string& study, const std::string& variant, int seed, int T, UnitRows& out) const {
+    const auto& c = config_;
+    const auto& learner = trainer.learner();
+    Rng rng(static_cast<std::uint64_t>(seed) * 104729u + 31u);
+    agent::ActOptions opt;
+    opt.mean_action = false;  // sampled actions, as in the replay q is trained on
+    const int capacity = std::max(1, c.probe_rollouts * T * c.env.horizon);
+    agent::ReplayBuffer fit_set(learner.observationSize(), learner.actionSize(), learner.zSize(), capacity);
+    for (int task = 0; task < T; ++task)
+      for (int k = 0; k < c.probe_rollouts; ++k) fit_set.add(std::move(trainer.runEpisode(env, task, rng, opt).episode));
+    agent::SkillLearner probe(env.spec(), lc, static_cast<std::uint64_t>(seed) * 104729u + 7u);
+    agent::ReplayBatch batch;
+    for (int u = 0; u < c.probe_updates; ++u) {
+      fit_set.sample(lc.batch_size, lc.retrace.sequence_length, lc.inference.history, rng, batch);
+      probe.fitInference(batch);
+    }
+    int rollout = 0;
+    for (int task = 0; task < T; ++task)
+      for (int k = 0; k < c.eval_rollouts; ++k, ++rollout) {
+        const agent::Episode ep = trainer.runEpisode(env, task, rng, opt).episode;
+        const EpisodeInferenceError fresh = episodeInferenceError(probe, learner, ep);
+        const EpisodeInferenceError own = episodeInferenceError(learner, ep);
+        for (const auto& [q, e] : {std::pair<const char*, const EpisodeInferenceError*>{"fresh", &fresh}, {"learner", &own}})
+          for (std::size_t i = 0; i < e->raw.size(); ++i)
+            out.row("inference_probe.csv", {study, variant, (long long)seed, (long long)task, (long long)rollout,
+                                            (long long)i, std::string(q), e->raw[i], e->scaled[i]});
+      }
+  }
+
   std::string name_, description_, task_set_;
   std::vector<DidacticVariant> variants_;
 };
@@ -307,8 +351,8 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
   }
   // Every CSV the figures and claims read: the schema's header and a number in every numeric cell, so that a
   // garbled file is refused naming its line and column instead of drawn (reports::CsvError, exit 2).
-  for (const auto& [file, header] : didacticSchema(c.learner.embedding.z_size))
-    if (std::filesystem::exists(dir / file)) reports::readCsvChecked(dir / file, header, {"study", "variant"});
+  for (const auto& [file, header] : didacticSchema(c.learner.embedding.z_size, c.probe_rollouts > 0))
+    if (std::filesystem::exists(dir / file)) reports::readCsvChecked(dir / file, header, {"study", "variant", "q"});
   std::ostringstream md;
   md << "# " << name() << "\n\n" << description() << ".\n\n"
      << "Generated by `skillspace report` from the CSV files of this directory. Values are means over seeds with\n"
@@ -379,7 +423,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     goals << "set object " << obj++ << " circle at " << g.x << "," << g.y << " size " << c.env.goal_radius
           << " fc rgb '#c8e6c9' fs solid 0.6 noborder behind\n";
   // gnuplot addresses columns by number: `$N` of a column looked up by name in the schema
-  const CsvSchema schema = didacticSchema(c.learner.embedding.z_size);
+  const CsvSchema schema = didacticSchema(c.learner.embedding.z_size, c.probe_rollouts > 0);
   auto col = [&](const std::string& file, const std::string& column) { return "$" + std::to_string(csvColumn(schema, file, column)); };
   const std::string T = "trajectories.csv", R = "returns.csv";
   for (const auto& v : c.variantNames()) {
@@ -582,6 +626,37 @@ class TwoGoal final : public Didactic {
           md << "; " << v << " " << below << " of " << errors.size();
         }
         md << " | " << (per_seed.empty() ? 0 : per_seed.begin()->second.size()) << " |\n";
+      }
+    }
+    if (c.probe_rollouts > 0 && std::filesystem::exists(dir / "inference_probe.csv")) probeRows(dir, c, md);
+  }
+  // The fresh-q probe's rows (DidacticConfig::probe_rollouts): σ-scaled errors on its held-out rollouts (sampled
+  // actions) of the fresh q and of the learner's q, the seeds below the task-mean predictor, and the paired
+  // difference regularized − unregularized.
+  void probeRows(const std::filesystem::path& dir, const DidacticConfig& c, std::ostream& md) const {
+    const double ref = analysis::taskMeanPredictorScaledError();
+    for (const char* q : {"fresh", "learner"}) {
+      const std::string who = std::string(q) == "fresh"
+                                  ? "a q fitted afresh to " + std::to_string(c.probe_rollouts) + " rollouts per task of the final policy"
+                                  : "the learner's q";
+      for (const auto& v : c.variantNames()) {
+        const auto per_seed = meanInferenceErrorPerSeed(dir, v, "abs_error_scaled", q);
+        std::vector<double> x;
+        std::ostringstream list;
+        for (const auto& [s, e] : per_seed) {
+          x.push_back(e);
+          list << (x.size() > 1 ? ", " : "") << e;
+        }
+        const auto below = std::count_if(x.begin(), x.end(), [&](double e) { return e < ref; });
+        md << "| probe: σ-scaled inference error of " << who << ", on held-out rollouts with sampled actions | " << v
+           << " | – | " << fmtCi(analysis::aggregate(x)) << "; per seed " << list.str() << "; below √(2/π) in " << below
+           << " of " << x.size() << " | " << x.size() << " |\n";
+      }
+      if (c.variantNames().size() == 2) {
+        const std::vector<double> d = pairedInferenceErrorDifference(dir, "abs_error_scaled", q);
+        const auto lower = std::count_if(d.begin(), d.end(), [](double x) { return x < 0; });
+        md << "| probe: paired difference regularized − unregularized, " << who << " (σ-scaled) | – | < 0 | "
+           << fmtCi(analysis::aggregate(d)) << "; lower in " << lower << " of " << d.size() << " | " << d.size() << " |\n";
       }
     }
   }

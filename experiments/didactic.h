@@ -43,6 +43,14 @@ struct DidacticConfig {
   int eval_episodes = 10;      // per task and evaluation (z ~ p(z|t), sampled actions)
   int eval_rollouts = 20;      // final rollouts per task for trajectories, coverage, inference error
   bool mean_action_rollouts = true;  // final rollouts act with the policy mean, so the path shows the skill z
+  // The fresh-q probe (off at 0): after training, a new inference network q (the learner's architecture and
+  // learning rate, its own initialization) is fitted by eq. 6 to probe_rollouts rollouts per task of the final
+  // policy, for probe_updates updates, and evaluated beside the learner's own q on eval_rollouts further
+  // rollouts per task (inference_probe.csv). Both sets act with sampled actions, the actions q is trained on.
+  // A fresh q reads only what the final behaviour tells about z; the learner's q was fitted to the whole run's
+  // replay.
+  int probe_rollouts = 0;
+  int probe_updates = 10000;
   double coverage_min_fraction = 0.05;  // analysis/goal_coverage.h
   double skill_kl_threshold = 0.5;      // analysis/embedding_kl.h: tasks with symmetric KL below are one skill
   dynamics::PointMassConfig env;
@@ -62,6 +70,8 @@ struct DidacticConfig {
     v.field("eval_episodes", eval_episodes, 1, 100000);
     v.field("eval_rollouts", eval_rollouts, 1, 100000);
     v.field("mean_action_rollouts", mean_action_rollouts);
+    v.field("probe_rollouts", probe_rollouts, 0, 100000);
+    v.field("probe_updates", probe_updates, 1, 100000000);
     v.field("coverage_min_fraction", coverage_min_fraction, 0.0, 1.0);
     v.field("skill_kl_threshold", skill_kl_threshold, 0.0, 1e9);
     v.section("env", env);
@@ -93,5 +103,8 @@ struct EpisodeInferenceError {
   std::vector<double> raw, scaled;
 };
 EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& learner, const agent::Episode& episode);
+// The same with the inference network of `q_source` (e.g. a probe's) and σ_t of `learner`'s embedding.
+EpisodeInferenceError episodeInferenceError(const agent::SkillLearner& q_source, const agent::SkillLearner& learner,
+                                            const agent::Episode& episode);
 
 }  // namespace skillspace::experiments

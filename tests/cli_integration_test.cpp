@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
@@ -251,6 +252,64 @@ TEST(Studies, EachDidacticStudyRunsAtATinyBudgetWithTheDocumentedColumns) {
     EXPECT_EQ(skillspace::reports::readFile(d / "summary.md"), before) << study;
     fs::remove_all(d);
   }
+}
+
+TEST(Studies, TwoGoalsFreshQProbeScoresBothQsOnTheSameStepsAndLeavesTheRunsOtherFilesAsTheyWere) {
+  // probe_rollouts > 0 adds inference_probe.csv (the fresh q and the learner's q on the same held-out steps) and
+  // its summary rows; it runs after the final rollouts on its own RNG streams, so every other CSV is unchanged.
+  const std::string tiny =
+      " --seeds 0 --quiet --set env_steps=300 --set eval_period=300 --set eval_episodes=1 --set eval_rollouts=2"
+      " --set learner.trainer.warmup_steps=100 --set learner.trainer.metrics_period=20";
+  const fs::path plain = tempDir("probe_off"), probed = tempDir("probe_on");
+  ASSERT_EQ(runSkillspace("run two-goal --out " + plain.string() + tiny).code, 0);
+  const Result r = runSkillspace("run two-goal --out " + probed.string() + tiny +
+                                 " --set probe_rollouts=3 --set probe_updates=20");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(plain / "inference_probe.csv"));
+  for (const char* f : {"returns.csv", "kl.csv", "inference_error.csv", "trajectories.csv", "coverage.csv",
+                        "evaluation.csv", "embedding.csv"})
+    EXPECT_EQ(skillspace::reports::readFile(probed / f), skillspace::reports::readFile(plain / f)) << f;
+  const auto t = skillspace::reports::readCsv(probed / "inference_probe.csv");
+  ASSERT_EQ(t.header, (std::vector<std::string>{"study", "variant", "seed", "task", "rollout", "step", "q", "abs_error",
+                                                "abs_error_scaled"}));
+  std::map<std::string, std::set<std::string>> steps;  // q -> "variant task rollout step"
+  std::map<std::string, std::pair<double, int>> fresh_scaled;  // variant -> (sum, n)
+  for (const auto& row : t.rows) {
+    const std::string& q = row[t.column("q")];
+    ASSERT_TRUE(q == "fresh" || q == "learner") << q;
+    steps[q].insert(row[t.column("variant")] + " " + row[t.column("task")] + " " + row[t.column("rollout")] + " " +
+                    row[t.column("step")]);
+    if (q == "fresh") {
+      auto& a = fresh_scaled[row[t.column("variant")]];
+      a.first += std::stod(row[t.column("abs_error_scaled")]);
+      a.second += 1;
+    }
+  }
+  EXPECT_FALSE(steps["fresh"].empty());
+  EXPECT_EQ(steps["fresh"], steps["learner"]);
+  EXPECT_EQ(steps["fresh"].size(), t.rows.size() / 2);
+  // 2 variants x 2 tasks x eval_rollouts 2 rollouts
+  std::set<std::string> rollouts;
+  for (const auto& k : steps["fresh"]) rollouts.insert(k.substr(0, k.rfind(' ')));
+  EXPECT_EQ(rollouts.size(), 8u);
+  const std::string md = skillspace::reports::readFile(probed / "summary.md");
+  for (const std::string v : {"regularized", "unregularized"}) {
+    ASSERT_GT(fresh_scaled[v].second, 0) << v;
+    const bool below = fresh_scaled[v].first / fresh_scaled[v].second < std::sqrt(2.0 / M_PI);
+    EXPECT_NE(md.find("fitted afresh to 3 rollouts per task of the final policy, on held-out rollouts with sampled "
+                      "actions | " + v + " | – | "),
+              std::string::npos)
+        << md;
+    const std::string row = md.substr(md.find("fitted afresh to 3 rollouts per task of the final policy, on held-out "
+                                              "rollouts with sampled actions | " + v + " |"));
+    EXPECT_NE(row.substr(0, row.find('\n')).find(std::string("below √(2/π) in ") + (below ? "1" : "0") + " of 1"),
+              std::string::npos)
+        << row;
+  }
+  EXPECT_NE(md.find("probe: paired difference regularized − unregularized, a q fitted afresh"), std::string::npos) << md;
+  EXPECT_EQ(skillspace::reports::readFile(plain / "summary.md").find("probe:"), std::string::npos);
+  fs::remove_all(plain);
+  fs::remove_all(probed);
 }
 
 TEST(Studies, PointMassTransferRunsAtATinyBudgetWithTheDocumentedColumns) {

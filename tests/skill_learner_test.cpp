@@ -282,6 +282,86 @@ TEST(SkillLearner, InferenceWithoutTheActionReadsTheStatesAlone) {
   }
 }
 
+TEST(SkillLearner, FitInferenceTakesOneAdamStepOfEq6OnQAlone) {
+  // fitInference: the returned mean log q is the update's (before its step), ψ moves by one Adam step on eq. 6's
+  // gradient (the one computeGradients gives), and no other network moves.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture a(family), b(family);
+    const Eigen::VectorXd policy0 = a.learner->policyNet().params(), critic0 = a.learner->criticNet().params(),
+                          embedding0 = a.learner->embeddingNet().params();
+    const double log_q = a.learner->fitInference(a.batch);
+    const UpdateStats stats = b.learner->computeGradients(b.batch, b.noise);
+    EXPECT_NEAR(log_q, stats.inference_log_likelihood, 1e-12) << family;
+    Eigen::VectorXd psi = b.learner->inferenceNet().params();
+    Adam<double> adam(psi.size(), {b.config.inference.learning_rate});
+    adam.step(psi, b.learner->inferenceNet().grads());
+    EXPECT_GT((psi - b.learner->inferenceNet().params()).cwiseAbs().maxCoeff(), 1e-6) << family << ": ψ must move";
+    EXPECT_LE((a.learner->inferenceNet().params() - psi).cwiseAbs().maxCoeff(), 1e-12) << family;
+    EXPECT_EQ(a.learner->policyNet().params(), policy0) << family;
+    EXPECT_EQ(a.learner->criticNet().params(), critic0) << family;
+    EXPECT_EQ(a.learner->embeddingNet().params(), embedding0) << family;
+    EXPECT_EQ(a.learner->updates(), 0) << family;
+  }
+}
+
+// The fresh-q probe's premise (experiments/didactic.h, probe_rollouts): a q fitted by fitInference to episodes
+// whose states show z infers z far below the task-mean predictor's σ-scaled error √(2/π) ≈ 0.798, and to episodes
+// whose states show the task but not z it does about as well as that predictor, and no better.
+double probeScaledError(bool states_show_z) {
+  const int S = 2, A = 1, T = 2, L = 10;
+  dynamics::EnvSpec spec = toySpec(S, A, T);
+  spec.horizon = L;
+  LearnerConfig c;
+  c.embedding.z_size = 2;
+  c.inference.hidden = {32, 32};
+  c.inference.history = 0;
+  c.inference.learning_rate = 3e-3;
+  c.batch_size = 16;
+  c.retrace.sequence_length = 5;
+  SkillLearner q(spec, c, 3);
+  const double sigma = 0.5;
+  Rng rng(9);
+  std::normal_distribution<float> n(0, 1);
+  auto episode = [&](int task) {
+    Episode ep;
+    ep.task = task;
+    const Eigen::VectorXf z = Eigen::VectorXf::NullaryExpr(2, [&] { return float((task ? 1 : -1) + sigma * n(rng)); });
+    ep.z = z;
+    ep.observations = Eigen::MatrixXf::NullaryExpr(S, L, [&] { return 0.05f * n(rng); });
+    // the states show z, or only the task (q has no other access to t), as a skill that ignores z would
+    if (states_show_z) ep.observations.colwise() += z;
+    else ep.observations.colwise() += Eigen::VectorXf::Constant(S, task ? 1.0f : -1.0f);
+    ep.actions = Eigen::MatrixXf::NullaryExpr(A, L, [&] { return n(rng); });
+    ep.rewards = Eigen::VectorXf::Zero(L);
+    ep.log_b_u = Eigen::VectorXf::Zero(L);
+    ep.log_b_z = Eigen::VectorXf::Zero(1);
+    ep.final_observation = ep.observations.col(L - 1);
+    return ep;
+  };
+  ReplayBuffer fit_set(S, A, 2, 400 * L);
+  for (int e = 0; e < 400; ++e) fit_set.add(episode(e % T));
+  ReplayBatch batch;
+  for (int u = 0; u < 3000; ++u) {
+    fit_set.sample(c.batch_size, c.retrace.sequence_length, 0, rng, batch);
+    q.fitInference(batch);
+  }
+  double sum = 0;
+  int count = 0;
+  for (int e = 0; e < 200; ++e) {  // held-out episodes
+    const Episode ep = episode(e % T);
+    for (int i = 0; i < L; ++i, ++count)
+      sum += (q.inferenceMean(ep.observations.col(i), ep.actions.col(i)) - ep.z.col(0)).cwiseAbs().sum() / (2 * sigma);
+  }
+  return sum / count;
+}
+
+TEST(SkillLearner, AFreshQReadsZWhereTheStatesShowItAndOnlyTheTaskMeanWhereTheyDoNot) {
+  EXPECT_LT(probeScaledError(true), 0.3);
+  const double blind = probeScaledError(false);
+  EXPECT_GT(blind, 0.798 - 0.06);
+  EXPECT_LT(blind, 0.798 + 0.15);
+}
+
 TEST(LearnerConfig, InputNoiseRampGoesLinearlyFromZeroToInputNoise) {
   InferenceConfig c;
   c.input_noise = 0.2;
