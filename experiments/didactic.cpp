@@ -316,7 +316,9 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     agent::ReplayBuffer fit_set(learner.observationSize(), learner.actionSize(), learner.zSize(), capacity);
     for (int task = 0; task < T; ++task)
       for (int k = 0; k < c.probe_rollouts; ++k) fit_set.add(std::move(trainer.runEpisode(env, task, rng, opt).episode));
-    agent::SkillLearner probe(env.spec(), lc, static_cast<std::uint64_t>(seed) * 104729u + 7u);
+    agent::LearnerConfig probe_config = lc;
+    if (c.probe_q_input == "states") probe_config.inference.reads_action = false;
+    agent::SkillLearner probe(env.spec(), probe_config, static_cast<std::uint64_t>(seed) * 104729u + 7u);
     agent::ReplayBatch batch;
     for (int u = 0; u < c.probe_updates; ++u) {
       fit_set.sample(lc.batch_size, lc.retrace.sequence_length, lc.inference.history, rng, batch);
@@ -637,7 +639,9 @@ class TwoGoal final : public Didactic {
     const double ref = analysis::taskMeanPredictorScaledError();
     for (const char* q : {"fresh", "learner"}) {
       const std::string who = std::string(q) == "fresh"
-                                  ? "a q fitted afresh to " + std::to_string(c.probe_rollouts) + " rollouts per task of the final policy"
+                                  ? "a q" + std::string(c.probe_q_input == "states" ? " on s^H alone" : "") +
+                                        " fitted afresh to " + std::to_string(c.probe_rollouts) +
+                                        " rollouts per task of the final policy"
                                   : "the learner's q";
       for (const auto& v : c.variantNames()) {
         const auto per_seed = meanInferenceErrorPerSeed(dir, v, "abs_error_scaled", q);

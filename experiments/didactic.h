@@ -49,8 +49,11 @@ struct DidacticConfig {
   // rollouts per task (inference_probe.csv). Both sets act with sampled actions, the actions q is trained on.
   // A fresh q reads only what the final behaviour tells about z; the learner's q was fitted to the whole run's
   // replay.
+  // probe_q_input: "learner", the fresh q reads what the learner's q reads (inference.reads_action); "states",
+  // the segment of states s^H alone, so that it must read z from where the skill goes.
   int probe_rollouts = 0;
   int probe_updates = 10000;
+  std::string probe_q_input = "learner";
   double coverage_min_fraction = 0.05;  // analysis/goal_coverage.h
   double skill_kl_threshold = 0.5;      // analysis/embedding_kl.h: tasks with symmetric KL below are one skill
   dynamics::PointMassConfig env;
@@ -72,6 +75,7 @@ struct DidacticConfig {
     v.field("mean_action_rollouts", mean_action_rollouts);
     v.field("probe_rollouts", probe_rollouts, 0, 100000);
     v.field("probe_updates", probe_updates, 1, 100000000);
+    v.field("probe_q_input", probe_q_input, {"learner", "states"});
     v.field("coverage_min_fraction", coverage_min_fraction, 0.0, 1.0);
     v.field("skill_kl_threshold", skill_kl_threshold, 0.0, 1e9);
     v.section("env", env);

@@ -308,8 +308,23 @@ TEST(Studies, TwoGoalsFreshQProbeScoresBothQsOnTheSameStepsAndLeavesTheRunsOther
   }
   EXPECT_NE(md.find("probe: paired difference regularized − unregularized, a q fitted afresh"), std::string::npos) << md;
   EXPECT_EQ(skillspace::reports::readFile(plain / "summary.md").find("probe:"), std::string::npos);
+  // probe_q_input = "states": the fresh q reads s^H alone; the learner's rows stay, the fresh q's change
+  const fs::path states = tempDir("probe_states");
+  const Result rs = runSkillspace("run two-goal --out " + states.string() + tiny +
+                                  " --set probe_rollouts=3 --set probe_updates=20 --set 'probe_q_input=\"states\"'");
+  ASSERT_EQ(rs.code, 0) << rs.output;
+  const auto ts = skillspace::reports::readCsv(states / "inference_probe.csv");
+  ASSERT_EQ(ts.rows.size(), t.rows.size());
+  int fresh_differs = 0;
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    if (t.rows[i][t.column("q")] == "learner") EXPECT_EQ(ts.rows[i], t.rows[i]) << i;
+    else fresh_differs += ts.rows[i] != t.rows[i];
+  }
+  EXPECT_GT(fresh_differs, 0);
+  EXPECT_NE(skillspace::reports::readFile(states / "summary.md").find("a q on s^H alone fitted afresh"), std::string::npos);
   fs::remove_all(plain);
   fs::remove_all(probed);
+  fs::remove_all(states);
 }
 
 TEST(Studies, PointMassTransferRunsAtATinyBudgetWithTheDocumentedColumns) {
