@@ -312,10 +312,13 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     Rng rng(static_cast<std::uint64_t>(seed) * 104729u + 31u);
     agent::ActOptions opt;
     opt.mean_action = false;  // sampled actions, as in the replay q is trained on
-    const int capacity = std::max(1, c.probe_rollouts * T * c.env.horizon);
-    agent::ReplayBuffer fit_set(learner.observationSize(), learner.actionSize(), learner.zSize(), capacity);
-    for (int task = 0; task < T; ++task)
-      for (int k = 0; k < c.probe_rollouts; ++k) fit_set.add(std::move(trainer.runEpisode(env, task, rng, opt).episode));
+    const bool from_replay = c.probe_fit_set == "replay";
+    const int capacity = from_replay ? 1 : std::max(1, c.probe_rollouts * T * c.env.horizon);
+    agent::ReplayBuffer rollouts(learner.observationSize(), learner.actionSize(), learner.zSize(), capacity);
+    if (!from_replay)
+      for (int task = 0; task < T; ++task)
+        for (int k = 0; k < c.probe_rollouts; ++k) rollouts.add(std::move(trainer.runEpisode(env, task, rng, opt).episode));
+    const agent::ReplayBuffer& fit_set = from_replay ? trainer.replay() : rollouts;
     agent::LearnerConfig probe_config = lc;
     if (c.probe_q_input == "states") probe_config.inference.reads_action = false;
     agent::SkillLearner probe(env.spec(), probe_config, static_cast<std::uint64_t>(seed) * 104729u + 7u);
@@ -640,8 +643,10 @@ class TwoGoal final : public Didactic {
     for (const char* q : {"fresh", "learner"}) {
       const std::string who = std::string(q) == "fresh"
                                   ? "a q" + std::string(c.probe_q_input == "states" ? " on s^H alone" : "") +
-                                        " fitted afresh to " + std::to_string(c.probe_rollouts) +
-                                        " rollouts per task of the final policy"
+                                        " fitted afresh to " +
+                                        (c.probe_fit_set == "replay" ? std::string("the learner's final replay")
+                                                                     : std::to_string(c.probe_rollouts) +
+                                                                           " rollouts per task of the final policy")
                                   : "the learner's q";
       for (const auto& v : c.variantNames()) {
         const auto per_seed = meanInferenceErrorPerSeed(dir, v, "abs_error_scaled", q);

@@ -51,9 +51,14 @@ struct DidacticConfig {
   // replay.
   // probe_q_input: "learner", the fresh q reads what the learner's q reads (inference.reads_action); "states",
   // the segment of states s^H alone, so that it must read z from where the skill goes.
+  // probe_fit_set: "rollouts", the fresh q is fitted to probe_rollouts new rollouts per task; "replay", to the
+  // learner's replay as the run left it (the data the learner's q was fitted to), to tell what the replay holds
+  // from how the learner's q got there. Within a run both q's are scored on the same held-out rollouts; these are
+  // drawn after the fit, so they differ between the two fit sets of one seed.
   int probe_rollouts = 0;
   int probe_updates = 10000;
   std::string probe_q_input = "learner";
+  std::string probe_fit_set = "rollouts";
   double coverage_min_fraction = 0.05;  // analysis/goal_coverage.h
   double skill_kl_threshold = 0.5;      // analysis/embedding_kl.h: tasks with symmetric KL below are one skill
   dynamics::PointMassConfig env;
@@ -76,6 +81,7 @@ struct DidacticConfig {
     v.field("probe_rollouts", probe_rollouts, 0, 100000);
     v.field("probe_updates", probe_updates, 1, 100000000);
     v.field("probe_q_input", probe_q_input, {"learner", "states"});
+    v.field("probe_fit_set", probe_fit_set, {"rollouts", "replay"});
     v.field("coverage_min_fraction", coverage_min_fraction, 0.0, 1.0);
     v.field("skill_kl_threshold", skill_kl_threshold, 0.0, 1e9);
     v.section("env", env);

@@ -322,6 +322,20 @@ TEST(Studies, TwoGoalsFreshQProbeScoresBothQsOnTheSameStepsAndLeavesTheRunsOther
   }
   EXPECT_GT(fresh_differs, 0);
   EXPECT_NE(skillspace::reports::readFile(states / "summary.md").find("a q on s^H alone fitted afresh"), std::string::npos);
+  // probe_fit_set = "replay": fitted to the learner's final replay; again the learner's rows stay
+  const fs::path replay = tempDir("probe_replay");
+  const Result rr = runSkillspace("run two-goal --out " + replay.string() + tiny +
+                                  " --set probe_rollouts=3 --set probe_updates=20 --set 'probe_fit_set=\"replay\"'");
+  ASSERT_EQ(rr.code, 0) << rr.output;
+  const auto tr = skillspace::reports::readCsv(replay / "inference_probe.csv");
+  ASSERT_EQ(tr.rows.size(), t.rows.size());
+  int replay_differs = 0;
+  for (std::size_t i = 0; i < t.rows.size(); ++i)
+    if (t.rows[i][t.column("q")] == "fresh") replay_differs += tr.rows[i] != t.rows[i];
+  EXPECT_GT(replay_differs, 0);
+  EXPECT_NE(skillspace::reports::readFile(replay / "summary.md").find("fitted afresh to the learner's final replay"),
+            std::string::npos);
+  fs::remove_all(replay);
   fs::remove_all(plain);
   fs::remove_all(probed);
   fs::remove_all(states);
