@@ -31,6 +31,12 @@ void DidacticConfig::validate() const {
   // The rules across sections (agent/learner_budget.h): the replay holds an episode, the batch fits.
   const agent::LearnerShape shape = pointMassShape(env);
   for (const auto& v : variants) agent::checkLearnerFits(learnerFor(v), shape, "learner", "env.horizon");
+  // The fresh-q probe's fit set holds probe_rollouts whole episodes per task.
+  const std::int64_t probe_transitions = std::int64_t(probe_rollouts) * shape.task_count * shape.horizon;
+  if (probe_transitions > kMaxProbeTransitions)
+    throw std::invalid_argument("probe_rollouts x tasks x env.horizon must be at most " +
+                                std::to_string(kMaxProbeTransitions) + " transitions, got " +
+                                std::to_string(probe_transitions) + ": lower probe_rollouts");
 }
 
 namespace {
@@ -160,7 +166,15 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     const auto& c = config_;
     const agent::LearnerShape shape = pointMassShape(c.env);
     std::int64_t per_unit = 0;
-    for (DidacticVariant v : c.variants) per_unit = std::max(per_unit, agent::estimateLearnerBytes(c.learnerFor(v), shape));
+    for (DidacticVariant v : c.variants) {
+      std::int64_t bytes = agent::estimateLearnerBytes(c.learnerFor(v), shape);
+      if (c.probe_rollouts > 0) {  // the probe's learner (its replay replaced by the fit set) beside the trained one
+        agent::LearnerConfig probe = c.learnerFor(v);
+        probe.replay.capacity = std::max(1, c.probe_rollouts * shape.task_count * shape.horizon);  // validate() bounds it
+        bytes += agent::estimateLearnerBytes(probe, shape);
+      }
+      per_unit = std::max(per_unit, bytes);
+    }
     const std::int64_t units = std::int64_t(c.variants.size()) * std::int64_t(c.seeds.size());
     const std::int64_t at_once = std::max<std::int64_t>(1, std::min<std::int64_t>(jobs, units));
     return per_unit > INT64_MAX / at_once ? INT64_MAX : per_unit * at_once;

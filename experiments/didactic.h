@@ -11,6 +11,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <iterator>
 #include <memory>
 #include <optional>
@@ -55,6 +56,7 @@ struct DidacticConfig {
   // learner's replay as the run left it (the data the learner's q was fitted to), to tell what the replay holds
   // from how the learner's q got there. Within a run both q's are scored on the same held-out rollouts; these are
   // drawn after the fit, so they differ between the two fit sets of one seed.
+  static constexpr std::int64_t kMaxProbeTransitions = 10000000;  // probe_rollouts x tasks x env.horizon (validate)
   int probe_rollouts = 0;
   int probe_updates = 10000;
   std::string probe_q_input = "learner";

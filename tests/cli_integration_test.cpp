@@ -175,7 +175,10 @@ TEST(Cli, BadInputsExitTwoWithAMessage) {
                         Case{"run multigoal --quiet --jobs 2000", "--jobs \"2000\""},
                         Case{"frobnicate", ""},
                         Case{"report /nonexistent", "not a run directory"},
-                        Case{"bench no-such-bench", "unknown benchmark"}}) {
+                        Case{"bench no-such-bench", "unknown benchmark"},
+                        Case{"run two-goal --quiet --set probe_rollouts=1000 --set env.horizon=10000",
+                             "probe_rollouts x tasks x env.horizon must be at most 10000000 transitions, got 20000000"},
+                        Case{"run two-goal --quiet --set 'probe_fit_set=\"all\"'", "probe_fit_set must be one of"}}) {
     const Result r = runSkillspace(c.args);
     EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.needle), std::string::npos) << c.args << "\n" << r.output;
