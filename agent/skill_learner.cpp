@@ -19,6 +19,14 @@ double maskedMean(const M& row, const Eigen::VectorXf& valid, double n_valid) {
   return s / n_valid;
 }
 
+// Σ 0·g is NaN exactly when some g is ±inf or NaN (and 0 otherwise): one vectorized pass, where Eigen's
+// allFinite() compares element by element.
+template <typename V>
+bool allFiniteFast(const V& g) {
+  using Scalar = typename V::Scalar;
+  return std::isfinite((g.array() * Scalar(0)).sum());
+}
+
 }  // namespace
 
 template <typename Scalar>
@@ -517,8 +525,7 @@ double SkillLearnerT<Scalar>::fitInference(const ReplayBatch& batch) {
   inference_.zeroGrad();
   inferenceForward(batch, nullptr, stats);
   computeInferenceGradient(batch, stats);
-  const bool finite = std::isfinite(stats.inference_log_likelihood) &&
-                      std::isfinite((inference_.grads().array() * Scalar(0)).sum());
+  const bool finite = std::isfinite(stats.inference_log_likelihood) && allFiniteFast(inference_.grads());
   if (finite) inference_adam_.step(inference_.params(), inference_.grads());
   return stats.inference_log_likelihood;
 }
@@ -550,13 +557,10 @@ void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, U
 
 template <typename Scalar>
 bool SkillLearnerT<Scalar>::applyGradients() {
-  // Σ 0·g is NaN exactly when some g is ±inf or NaN (and 0 otherwise): one vectorized pass, where
-  // allFinite() compares element by element.
-  auto all_finite = [](const auto& g) { return std::isfinite((g.array() * Scalar(0)).sum()); };
   const bool finite = std::isfinite(last_stats_.critic_loss) && std::isfinite(last_stats_.actor_objective) &&
-                      std::isfinite(last_stats_.inference_log_likelihood) && all_finite(policy_.grads()) &&
-                      all_finite(critic_.grads()) && (dz_ == 0 || all_finite(embedding_.grads())) &&
-                      (dz_ == 0 || all_finite(inference_.grads()));
+                      std::isfinite(last_stats_.inference_log_likelihood) && allFiniteFast(policy_.grads()) &&
+                      allFiniteFast(critic_.grads()) && (dz_ == 0 || allFiniteFast(embedding_.grads())) &&
+                      (dz_ == 0 || allFiniteFast(inference_.grads()));
   if (finite) {
     critic_adam_.step(critic_.params(), critic_.grads());
     policy_adam_.step(policy_.params(), policy_.grads());

@@ -360,6 +360,18 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
 
 double num(const std::string& s) { return std::stod(s); }
 
+// Per-seed values in seed order, and in `list` as summary.md prints them ("a, b, c").
+std::vector<double> seedValues(const PerSeed<double>& per_seed, std::string& list) {
+  std::vector<double> x;
+  std::ostringstream os;
+  for (const auto& [seed, e] : per_seed) {
+    x.push_back(e);
+    os << (x.size() > 1 ? ", " : "") << e;
+  }
+  list = os.str();
+  return x;
+}
+
 std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
   DidacticConfig c;
   c.study = name_;
@@ -612,17 +624,12 @@ class TwoGoal final : public Didactic {
       std::map<std::string, PerSeed<double>> per_seed;
       for (const auto& v : c.variantNames()) {
         per_seed[v] = meanInferenceErrorPerSeed(dir, v, column);
-        std::vector<double> x;
-        std::ostringstream list;
-        for (const auto& [s, e] : per_seed[v]) {
-          x.push_back(e);
-          list << (x.size() > 1 ? ", " : "") << e;
-        }
-        const auto a = analysis::aggregate(x);
+        std::string list;
+        const auto a = analysis::aggregate(seedValues(per_seed[v], list));
         md << "| mean inference error "
            << (scaled ? "\\|E_q[z\\|a,s^H] − z\\| / σ_t" : "\\|E_q[z\\|a,s^H] − z\\| (raw units)")
            << " over steps and rollouts | " << v << " | " << paperValue(name(), v, "higher (constant residual)")
-           << " | " << fmtCi(a) << "; per seed " << list.str() << " | " << a.n << " |\n";
+           << " | " << fmtCi(a) << "; per seed " << list << " | " << a.n << " |\n";
       }
       // paired by seed: regularized − unregularized
       if (per_seed.count("regularized") && per_seed.count("unregularized")) {
@@ -663,16 +670,11 @@ class TwoGoal final : public Didactic {
                                                                            " rollouts per task of the final policy")
                                   : "the learner's q";
       for (const auto& v : c.variantNames()) {
-        const auto per_seed = meanInferenceErrorPerSeed(dir, v, "abs_error_scaled", q);
-        std::vector<double> x;
-        std::ostringstream list;
-        for (const auto& [s, e] : per_seed) {
-          x.push_back(e);
-          list << (x.size() > 1 ? ", " : "") << e;
-        }
+        std::string list;
+        const std::vector<double> x = seedValues(meanInferenceErrorPerSeed(dir, v, "abs_error_scaled", q), list);
         const auto below = std::count_if(x.begin(), x.end(), [&](double e) { return e < ref; });
         md << "| probe: σ-scaled inference error of " << who << ", on held-out rollouts with sampled actions | " << v
-           << " | – | " << fmtCi(analysis::aggregate(x)) << "; per seed " << list.str() << "; below √(2/π) in " << below
+           << " | – | " << fmtCi(analysis::aggregate(x)) << "; per seed " << list << "; below √(2/π) in " << below
            << " of " << x.size() << " | " << x.size() << " |\n";
       }
       if (c.variantNames().size() == 2) {

@@ -299,49 +299,42 @@ TEST(Studies, TwoGoalsFreshQProbeScoresBothQsOnTheSameStepsAndLeavesTheRunsOther
   for (const std::string v : {"regularized", "unregularized"}) {
     ASSERT_GT(fresh_scaled[v].second, 0) << v;
     const bool below = fresh_scaled[v].first / fresh_scaled[v].second < std::sqrt(2.0 / M_PI);
-    EXPECT_NE(md.find("fitted afresh to 3 rollouts per task of the final policy, on held-out rollouts with sampled "
-                      "actions | " + v + " | – | "),
-              std::string::npos)
-        << md;
-    const std::string row = md.substr(md.find("fitted afresh to 3 rollouts per task of the final policy, on held-out "
-                                              "rollouts with sampled actions | " + v + " |"));
+    const std::size_t at = md.find("fitted afresh to 3 rollouts per task of the final policy, on held-out rollouts "
+                                   "with sampled actions | " + v + " | – | ");
+    ASSERT_NE(at, std::string::npos) << md;
+    const std::string row = md.substr(at);
     EXPECT_NE(row.substr(0, row.find('\n')).find(std::string("below √(2/π) in ") + (below ? "1" : "0") + " of 1"),
               std::string::npos)
         << row;
   }
   EXPECT_NE(md.find("probe: paired difference regularized − unregularized, a q fitted afresh"), std::string::npos) << md;
   EXPECT_EQ(skillspace::reports::readFile(plain / "summary.md").find("probe:"), std::string::npos);
-  // probe_q_input = "states": the fresh q reads s^H alone; the learner's rows stay, the fresh q's change
-  const fs::path states = tempDir("probe_states");
-  const Result rs = runSkillspace("run two-goal --out " + states.string() + tiny +
-                                  " --set probe_rollouts=3 --set probe_updates=20 --set 'probe_q_input=\"states\"'");
-  ASSERT_EQ(rs.code, 0) << rs.output;
-  const auto ts = skillspace::reports::readCsv(states / "inference_probe.csv");
-  ASSERT_EQ(ts.rows.size(), t.rows.size());
-  int fresh_differs = 0;
-  for (std::size_t i = 0; i < t.rows.size(); ++i) {
-    if (t.rows[i][t.column("q")] == "learner") EXPECT_EQ(ts.rows[i], t.rows[i]) << i;
-    else fresh_differs += ts.rows[i] != t.rows[i];
-  }
-  EXPECT_GT(fresh_differs, 0);
-  EXPECT_NE(skillspace::reports::readFile(states / "summary.md").find("a q on s^H alone fitted afresh"), std::string::npos);
-  // probe_fit_set = "replay": fitted to the learner's final replay; again the learner's rows stay
-  const fs::path replay = tempDir("probe_replay");
-  const Result rr = runSkillspace("run two-goal --out " + replay.string() + tiny +
-                                  " --set probe_rollouts=3 --set probe_updates=20 --set 'probe_fit_set=\"replay\"'");
-  ASSERT_EQ(rr.code, 0) << rr.output;
-  const auto tr = skillspace::reports::readCsv(replay / "inference_probe.csv");
-  ASSERT_EQ(tr.rows.size(), t.rows.size());
-  int replay_differs = 0;
-  for (std::size_t i = 0; i < t.rows.size(); ++i)
-    if (t.rows[i][t.column("q")] == "fresh") replay_differs += tr.rows[i] != t.rows[i];
-  EXPECT_GT(replay_differs, 0);
-  EXPECT_NE(skillspace::reports::readFile(replay / "summary.md").find("fitted afresh to the learner's final replay"),
-            std::string::npos);
-  fs::remove_all(replay);
+  // The probe's other settings: the same run with `set`, its fresh rows counted where they differ from the
+  // default probe's; `learner_rows_stay`: its learner rows equal the default probe's, value for value.
+  auto probeVariant = [&](const std::string& name, const std::string& set, bool learner_rows_stay,
+                          const std::string& summary_text) {
+    const fs::path dir = tempDir("probe_" + name);
+    const Result rv = runSkillspace("run two-goal --out " + dir.string() + tiny +
+                                    " --set probe_rollouts=3 --set probe_updates=20 --set '" + set + "'");
+    ASSERT_EQ(rv.code, 0) << name << "\n" << rv.output;
+    const auto tv = skillspace::reports::readCsv(dir / "inference_probe.csv");
+    ASSERT_EQ(tv.rows.size(), t.rows.size()) << name;
+    int fresh_differs = 0;
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      if (t.rows[i][t.column("q")] == "fresh") fresh_differs += tv.rows[i] != t.rows[i];
+      else if (learner_rows_stay) EXPECT_EQ(tv.rows[i], t.rows[i]) << name << " " << i;
+    }
+    EXPECT_GT(fresh_differs, 0) << name;
+    EXPECT_NE(skillspace::reports::readFile(dir / "summary.md").find(summary_text), std::string::npos) << name;
+    fs::remove_all(dir);
+  };
+  // probe_q_input = "states": the fresh q reads s^H alone on the same held-out rollouts
+  probeVariant("states", "probe_q_input=\"states\"", true, "a q on s^H alone fitted afresh");
+  // probe_fit_set = "replay": fitted to the learner's final replay; its held-out rollouts are drawn after the fit
+  // on the same stream, so they (and the learner's rows) differ from the default probe's
+  probeVariant("replay", "probe_fit_set=\"replay\"", false, "fitted afresh to the learner's final replay");
   fs::remove_all(plain);
   fs::remove_all(probed);
-  fs::remove_all(states);
 }
 
 TEST(Studies, PointMassTransferRunsAtATinyBudgetWithTheDocumentedColumns) {
