@@ -88,8 +88,9 @@ inline void checkLearnerFits(const LearnerConfig& c, const LearnerShape& s, cons
 
 // An estimate of the bytes one learner of config `c` holds in an environment of shape `s`: its networks
 // (parameters, gradients, Adam moments, activation buffers of the batch columns), the actors' policy
-// snapshots, the replay of replay.capacity transitions and one sampled batch. A lower bound of the
-// learner's own allocations, not of the process (the environment, the rows, the libraries).
+// snapshots, the replay of replay.capacity transitions and the sampled batch (two with
+// inference.recent_transitions). A lower bound of the learner's own allocations, not of the process (the
+// environment, the rows, the libraries).
 inline std::int64_t estimateLearnerBytes(const LearnerConfig& c, const LearnerShape& s) {
   const std::int64_t dz = c.hasLatent() ? c.embedding.z_size : 0;
   const std::int64_t S = s.observation_size, A = s.action_size, T = s.task_count;
@@ -106,7 +107,8 @@ inline std::int64_t estimateLearnerBytes(const LearnerConfig& c, const LearnerSh
   floats += double(detail::mlpFloats(critic_in, c.critic.hidden, 1, MBN, false));  // the target critic
   if (dz > 0) floats += double(detail::mlpFloats(q_in, c.inference.hidden, 2 * dz, BN, true));
   floats += double(c.replay.capacity) * double(S + A + dz + 4);  // s, u, z, r, log b(u), log b(z), valid
-  floats += double(BN) * double(S * (H + 2) + A + dz + 8);       // the sampled batch
+  const double batches = dz > 0 && c.inference.recent_transitions > 0 ? 2.0 : 1.0;  // q's own recent batch
+  floats += batches * double(BN) * double(S * (H + 2) + A + dz + 8);  // the sampled batch(es)
   floats += double(MBN) * double(A + 4);                         // the action samples and their log-densities
   const double bytes = floats * 4.0;                              // float
   return bytes > 9e18 ? std::numeric_limits<std::int64_t>::max() : static_cast<std::int64_t>(bytes);

@@ -132,6 +132,11 @@ struct InferenceConfig {
   // The noise rises linearly from 0 to input_noise over the first input_noise_ramp_updates learner updates
   // (0: input_noise from the first update), so that a noise-free q can first tell the skills apart.
   int input_noise_ramp_updates = 0;
+  // 0: eq. 6 is fitted on the update's batch, drawn over the whole replay (the paper). K > 0: on a second batch of
+  // the same shape whose starts are drawn over the last K stored transitions only, so that q follows the current
+  // skills instead of the whole run's history (the fresh-q probe's finding, experiments/RESULTS.md "two-goal: a q
+  // fitted afresh to the final policy"). The α2 reward still scores the update's batch with the same q.
+  int recent_transitions = 0;
   // Rows of q's input for observations of S and actions of A entries: [s_{i-H}; ...; s_i; a_i], or the states
   // alone without reads_action. The learner, its memory estimate and its size check all use this.
   std::int64_t inputSize(std::int64_t S, std::int64_t A) const { return S * (history + 1) + (reads_action ? A : 0); }
@@ -150,6 +155,7 @@ struct InferenceConfig {
     v.field("log_std_max", log_std_max, -20.0, 20.0);
     v.field("input_noise", input_noise, 0.0, 1e3);
     v.field("input_noise_ramp_updates", input_noise_ramp_updates, 0, 1000000000);
+    v.field("recent_transitions", recent_transitions, 0, 100000000);
   }
   void validate() const {
     detail::requireHidden(hidden, "inference.hidden");

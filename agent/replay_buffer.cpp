@@ -161,11 +161,12 @@ void ReplayBuffer::clear() {
   evicted_ = 0;
 }
 
-void ReplayBuffer::sample(int batch_size, int sequence_length, int history, Rng& rng, ReplayBatch& out) const {
-  if (batch_size < 1 || sequence_length < 1 || history < 0) {
+void ReplayBuffer::sample(int batch_size, int sequence_length, int history, Rng& rng, ReplayBatch& out,
+                          std::int64_t recent) const {
+  if (batch_size < 1 || sequence_length < 1 || history < 0 || recent < 0) {
     std::ostringstream msg;
-    msg << "ReplayBuffer::sample: need B >= 1, N >= 1, H >= 0, got B = " << batch_size << ", N = "
-        << sequence_length << ", H = " << history;
+    msg << "ReplayBuffer::sample: need B >= 1, N >= 1, H >= 0, recent >= 0, got B = " << batch_size << ", N = "
+        << sequence_length << ", H = " << history << ", recent = " << recent;
     throw std::invalid_argument(msg.str());
   }
   const int S = observation_size_;
@@ -195,11 +196,13 @@ void ReplayBuffer::sample(int batch_size, int sequence_length, int history, Rng&
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (size_ == 0) throw std::runtime_error("ReplayBuffer::sample: the buffer is empty");
-  const std::int64_t base = episodes_.front().first;
+  // The starts are drawn from the running indices [base, base + span): all stored transitions, or the last `recent`.
+  const std::int64_t span = recent > 0 ? std::min(recent, size_) : size_;
+  const std::int64_t base = episodes_.front().first + (size_ - span);
 
   for (int b = 0; b < batch_size; ++b) {
-    // The start: a transition uniform over all stored ones; find its episode by the running index.
-    const std::int64_t global = base + uniformIndex(rng, size_);
+    // The start: a transition uniform over the span; find its episode by the running index.
+    const std::int64_t global = base + uniformIndex(rng, span);
     auto it = std::upper_bound(episodes_.begin(), episodes_.end(), global,
                                [](std::int64_t g, const Stored& e) { return g < e.first; });
     --it;

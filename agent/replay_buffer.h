@@ -107,9 +107,11 @@ class ReplayBuffer {
   void clear();                        // removes all content and resets ids and counters
 
   // Draws B sequences of up to N steps (H steps of history for q(z|a, s^H)); see ReplayBatch.
-  // Each start is a transition drawn uniformly over all stored ones. Throws std::runtime_error when empty,
-  // std::invalid_argument for B < 1, N < 1 or H < 0.
-  void sample(int batch_size, int sequence_length, int history, Rng& rng, ReplayBatch& out) const;
+  // Each start is a transition drawn uniformly over all stored ones, or, with recent > 0, over the last
+  // min(recent, size()) stored (the q batches of inference.recent_transitions). Throws std::runtime_error when
+  // empty, std::invalid_argument for B < 1, N < 1, H < 0 or recent < 0.
+  void sample(int batch_size, int sequence_length, int history, Rng& rng, ReplayBatch& out,
+              std::int64_t recent = 0) const;
 
   // Checkpoint hooks: the whole content in a binary form (host byte order). load() replaces the content
   // (strong guarantee: on error the buffer is unchanged), keeps this buffer's capacity (evicting if the saved

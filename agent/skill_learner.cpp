@@ -186,15 +186,16 @@ void SkillLearnerT<Scalar>::drawNoise(const ReplayBatch& batch, UpdateNoise<Scal
 }
 
 template <typename Scalar>
-UpdateStats SkillLearnerT<Scalar>::update(const ReplayBatch& batch) {
+UpdateStats SkillLearnerT<Scalar>::update(const ReplayBatch& batch, const ReplayBatch* q_batch) {
   drawNoise(batch, noise_);
-  UpdateStats stats = computeGradients(batch, noise_);
+  UpdateStats stats = computeGradients(batch, noise_, q_batch);
   stats.skipped = !applyGradients();
   return stats;
 }
 
 template <typename Scalar>
-UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise) {
+UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
+                                                     const ReplayBatch* q_batch) {
   UpdateStats stats;
   policy_.zeroGrad();
   critic_.zeroGrad();
@@ -204,7 +205,20 @@ UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, co
   }
   computeTargetsAndCriticGradient(batch, noise, stats);
   computeActorGradient(batch, noise, stats);
-  computeInferenceGradient(batch, stats);
+  if (q_batch && dz_ > 0) {
+    // eq. 6 on the recent batch (inference.recent_transitions): q's forward again, on its segments, actions and z,
+    // with the same input noise. The reward's log q of `batch` stays in stats.inference_log_likelihood.
+    SKILLSPACE_CHECK(q_batch->columns() == batch.columns() && q_batch->s_history.rows() == batch.s_history.rows() &&
+                         q_batch->u.rows() == A_ && q_batch->z.rows() == dz_,
+                     "SkillLearner: q_batch's shape differs from the update's batch");
+    UpdateStats q_stats;
+    u_ = q_batch->u.cast<Scalar>();
+    latentFromBatch(*q_batch, cond_b_);
+    inferenceForward(*q_batch, &noise, q_stats);
+    computeInferenceGradient(*q_batch, q_stats);  // a non-finite gradient here skips the update (applyGradients)
+  } else {
+    computeInferenceGradient(batch, stats);
+  }
   last_stats_ = stats;
   return stats;
 }

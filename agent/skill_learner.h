@@ -106,14 +106,18 @@ class SkillLearnerT {
   // One full update on a sampled batch (B = config.batch_size sequences of N = retrace.sequence_length
   // steps, history H = inference.history). Draws its noise from the learner's RNG. A non-finite loss or
   // gradient skips the update (counted in skippedUpdates()).
-  UpdateStats update(const ReplayBatch& batch);
+  // q_batch (inference.recent_transitions): when given, eq. 6 is fitted on it instead of on `batch`; it must have
+  // batch's shape. The α2 reward and every other loss still use `batch`.
+  UpdateStats update(const ReplayBatch& batch, const ReplayBatch* q_batch = nullptr);
 
   // --- the update in parts (tests, the benchmark) ---
   void drawNoise(const ReplayBatch& batch, UpdateNoise<Scalar>& noise);
   // Computes every loss and gradient into the networks' grads() without changing parameters.
   // Gradients: critic ← ∂ critic_loss/∂ω; policy, embedding ← ∂(−actor_objective)/∂(θ, φ);
   // inference ← ∂(−inference_log_likelihood)/∂ψ. Nothing flows through r̂ or Q_ret.
-  UpdateStats computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise);
+  // inference ← ∂(−mean log q)/∂ψ on q_batch instead when one is given (update's q_batch above).
+  UpdateStats computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
+                               const ReplayBatch* q_batch = nullptr);
   // Adam steps on all networks (if every gradient is finite), the target copy every critic.target_period.
   bool applyGradients();
   // The parts separately (the benchmark): each computes its loss and gradients (in the same order as

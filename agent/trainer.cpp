@@ -50,7 +50,13 @@ std::int64_t Trainer::targetUpdates(std::int64_t env_steps) const {
 
 void Trainer::learnOnce() {
   replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_, batch_);
-  const UpdateStats s = learner_.update(batch_);
+  const ReplayBatch* q_batch = nullptr;
+  if (config_.inference.recent_transitions > 0 && learner_.zSize() > 0) {  // eq. 6 on the recent transitions only
+    replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_,
+                   q_batch_, config_.inference.recent_transitions);
+    q_batch = &q_batch_;
+  }
+  const UpdateStats s = learner_.update(batch_, q_batch);
   if (!s.skipped) {
     stats_sum_.critic_loss += s.critic_loss;
     stats_sum_.mean_abs_q += s.mean_abs_q;

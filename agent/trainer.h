@@ -102,6 +102,7 @@ class Trainer {
   SkillLearner learner_;
   ReplayBuffer replay_;
   ReplayBatch batch_;
+  ReplayBatch q_batch_;  // inference.recent_transitions: q's batch from the last K transitions
   Rng sample_rng_;
   std::vector<Rng> actor_rngs_;
   std::vector<std::unique_ptr<dynamics::Environment>> envs_;

@@ -178,7 +178,9 @@ TEST(Cli, BadInputsExitTwoWithAMessage) {
                         Case{"bench no-such-bench", "unknown benchmark"},
                         Case{"run two-goal --quiet --set probe_rollouts=1000 --set env.horizon=10000",
                              "probe_rollouts x tasks x env.horizon must be at most 10000000 transitions, got 20000000"},
-                        Case{"run two-goal --quiet --set 'probe_fit_set=\"all\"'", "probe_fit_set must be one of"}}) {
+                        Case{"run two-goal --quiet --set 'probe_fit_set=\"all\"'", "probe_fit_set must be one of"},
+                        Case{"run two-goal --quiet --set learner.inference.recent_transitions=-1",
+                             "inference.recent_transitions must be an integer in [0, 100000000], got -1"}}) {
     const Result r = runSkillspace(c.args);
     EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.needle), std::string::npos) << c.args << "\n" << r.output;
@@ -321,8 +323,11 @@ TEST(Studies, TwoGoalsFreshQProbeScoresBothQsOnTheSameStepsAndLeavesTheRunsOther
     ASSERT_EQ(tv.rows.size(), t.rows.size()) << name;
     int fresh_differs = 0;
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
-      if (t.rows[i][t.column("q")] == "fresh") fresh_differs += tv.rows[i] != t.rows[i];
-      else if (learner_rows_stay) EXPECT_EQ(tv.rows[i], t.rows[i]) << name << " " << i;
+      if (t.rows[i][t.column("q")] == "fresh") {
+        fresh_differs += tv.rows[i] != t.rows[i];
+      } else if (learner_rows_stay) {
+        EXPECT_EQ(tv.rows[i], t.rows[i]) << name << " " << i;
+      }
     }
     EXPECT_GT(fresh_differs, 0) << name;
     EXPECT_NE(skillspace::reports::readFile(dir / "summary.md").find(summary_text), std::string::npos) << name;

@@ -109,6 +109,33 @@ TEST(ReplayBuffer, DrawsSequenceStartsUniformlyOverTransitions) {
   EXPECT_LT(chi2, 27.88);
 }
 
+TEST(ReplayBuffer, RecentDrawsStartOnlyInTheLastTransitionsAndEveryOneOfThem) {
+  // Episodes 0..3 of 4 steps (16 transitions); recent = 6 covers episode 3 and the last 2 steps of episode 2.
+  ReplayBuffer replay(S, A, Z, 14);  // 14: episode 0 is evicted, so the span's base is not the buffer's start
+  for (int e = 0; e < 4; ++e) replay.add(makeEpisode(e, 4, EpisodeEnd::kTruncated));
+  ASSERT_EQ(replay.size(), 12);
+  Rng rng(3);
+  ReplayBatch batch;
+  std::map<std::pair<std::int64_t, int>, int> starts;
+  for (int i = 0; i < 200; ++i) {
+    replay.sample(10, 2, 1, rng, batch, 6);
+    for (int b = 0; b < 10; ++b) ++starts[{batch.episode_id(b), batch.step(b * 2)}];
+  }
+  ASSERT_EQ(starts.size(), 6u);  // exactly the last six transitions, each drawn
+  for (const auto& [key, n] : starts) {
+    EXPECT_TRUE(key.first == 3 || (key.first == 2 && key.second >= 2)) << key.first << " " << key.second;
+    EXPECT_GT(n, 200) << "about 2000/6 each";
+  }
+  // recent >= size() and recent = 0 draw alike (the same starts from the same generator state)
+  Rng a(7), b(7);
+  ReplayBatch all, wide;
+  replay.sample(10, 2, 1, a, all);
+  replay.sample(10, 2, 1, b, wide, 1000);
+  EXPECT_EQ(all.episode_id, wide.episode_id);
+  EXPECT_EQ(all.step, wide.step);
+  EXPECT_THROW(replay.sample(10, 2, 1, a, all, -1), std::invalid_argument);
+}
+
 TEST(ReplayBuffer, PadsHistoryAtEpisodeStartByRepeatingTheFirstObservation) {
   ReplayBuffer replay(S, A, Z);
   replay.add(makeEpisode(3, 6, EpisodeEnd::kTruncated));

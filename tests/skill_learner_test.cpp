@@ -304,6 +304,34 @@ TEST(SkillLearner, FitInferenceTakesOneAdamStepOfEq6OnQAlone) {
   }
 }
 
+TEST(SkillLearner, AQBatchTakesEq6AndLeavesEveryOtherGradientOnTheUpdatesBatch) {
+  // inference.recent_transitions: computeGradients(batch, noise, &q_batch) gives the critic, policy and
+  // embedding gradients of computeGradients(batch, noise), q's gradient of computeGradients(q_batch, noise) and
+  // the reward's mean log q of `batch`. The two batches differ, so a mix-up fails.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.inference.input_noise = 0.1; });
+    ReplayBuffer replay(3, 2, f.learner->zSize());
+    Rng rng(77);
+    fillReplay(replay, 3, 2, f.learner->zSize(), 2, family == "bernoulli", rng);
+    ReplayBatch q_batch;
+    replay.sample(f.config.batch_size, f.config.retrace.sequence_length, f.config.inference.history, rng, q_batch);
+    ASSERT_NE(q_batch.z, f.batch.z);
+    const UpdateStats own = f.learner->computeGradients(f.batch, f.noise);
+    const Eigen::VectorXd critic = f.learner->criticNet().grads(), policy = f.learner->policyNet().grads(),
+                          embedding = f.learner->embeddingNet().grads(), q_own = f.learner->inferenceNet().grads();
+    f.learner->computeGradients(q_batch, f.noise);
+    const Eigen::VectorXd q_other = f.learner->inferenceNet().grads();
+    ASSERT_GT((q_other - q_own).cwiseAbs().maxCoeff(), 1e-6) << family;
+    const UpdateStats mixed = f.learner->computeGradients(f.batch, f.noise, &q_batch);
+    EXPECT_EQ(mixed.inference_log_likelihood, own.inference_log_likelihood) << family;
+    EXPECT_EQ(mixed.critic_loss, own.critic_loss) << family;
+    EXPECT_EQ(f.learner->criticNet().grads(), critic) << family;
+    EXPECT_EQ(f.learner->policyNet().grads(), policy) << family;
+    EXPECT_EQ(f.learner->embeddingNet().grads(), embedding) << family;
+    EXPECT_LE((f.learner->inferenceNet().grads() - q_other).cwiseAbs().maxCoeff(), 1e-12) << family;
+  }
+}
+
 // The fresh-q probe's premise (experiments/didactic.h, probe_rollouts): a q fitted by fitInference to episodes
 // whose states show z infers z far below the task-mean predictor's σ-scaled error √(2/π) ≈ 0.798, and to episodes
 // whose states show the task but not z it does about as well as that predictor, and no better.
