@@ -137,6 +137,10 @@ struct InferenceConfig {
   // skills instead of the whole run's history (the fresh-q probe's finding, experiments/RESULTS.md "two-goal: a q
   // fitted afresh to the final policy"). The α2 reward still scores the update's batch with the same q.
   int recent_transitions = 0;
+  // With recent_transitions > 0: eq. 6's loss is recent_weight × the recent batch's + (1 − recent_weight) × the
+  // update's batch's. 1 fits q to the recent transitions alone; below 1 q also stays fitted to the older replay
+  // that the α2 reward scores (RESULTS.md, "two-goal: q fitted to the recent transitions").
+  double recent_weight = 1.0;
   // Rows of q's input for observations of S and actions of A entries: [s_{i-H}; ...; s_i; a_i], or the states
   // alone without reads_action. The learner, its memory estimate and its size check all use this.
   std::int64_t inputSize(std::int64_t S, std::int64_t A) const { return S * (history + 1) + (reads_action ? A : 0); }
@@ -156,6 +160,7 @@ struct InferenceConfig {
     v.field("input_noise", input_noise, 0.0, 1e3);
     v.field("input_noise_ramp_updates", input_noise_ramp_updates, 0, 1000000000);
     v.field("recent_transitions", recent_transitions, 0, 100000000);
+    v.field("recent_weight", recent_weight, 0.0, 1.0);
   }
   void validate() const {
     detail::requireHidden(hidden, "inference.hidden");

@@ -206,8 +206,11 @@ UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, co
   computeTargetsAndCriticGradient(batch, noise, stats);
   computeActorGradient(batch, noise, stats);
   if (q_batch && dz_ > 0) {
-    // eq. 6 on the recent batch (inference.recent_transitions): q's forward again, on its segments, actions and z,
-    // with the same input noise. The reward's log q of `batch` stays in stats.inference_log_likelihood.
+    // eq. 6 on the recent batch (inference.recent_transitions) with weight w = inference.recent_weight, and on
+    // `batch` with 1 − w: q's forward again on q_batch's segments, actions and z, with the same input noise. The
+    // reward's log q of `batch` stays in stats.inference_log_likelihood.
+    const double w = config_.inference.recent_weight;
+    if (w < 1.0) computeInferenceGradient(batch, stats, Scalar(1.0 - w));  // uses batch's forward, still held
     SKILLSPACE_CHECK(q_batch->columns() == batch.columns() && q_batch->s_history.rows() == batch.s_history.rows() &&
                          q_batch->u.rows() == A_ && q_batch->z.rows() == dz_,
                      "SkillLearner: q_batch's shape differs from the update's batch");
@@ -215,7 +218,7 @@ UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, co
     u_ = q_batch->u.cast<Scalar>();
     latentFromBatch(*q_batch, cond_b_);
     inferenceForward(*q_batch, &noise, q_stats);
-    computeInferenceGradient(*q_batch, q_stats);  // a non-finite gradient here skips the update (applyGradients)
+    computeInferenceGradient(*q_batch, q_stats, Scalar(w));  // a non-finite gradient skips the update (applyGradients)
   } else {
     computeInferenceGradient(batch, stats);
   }
@@ -545,7 +548,7 @@ double SkillLearnerT<Scalar>::fitInference(const ReplayBatch& batch) {
 }
 
 template <typename Scalar>
-void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats) {
+void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats, Scalar weight) {
   (void)stats;
   if (dz_ == 0) return;
   const int BN = batch.columns();
@@ -553,7 +556,7 @@ void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, U
   // max_ψ mean_j log q_ψ(z|a_j, s_j^H) on replayed segments with their stored z   (eq. 6); loss = −mean log q.
   // Uses the forward of computeTargetsAndCriticGradient (the same ψ, inputs and z).
   row_c_.resize(BN);
-  for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(-1.0 / n_valid) : Scalar(0);
+  for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(-1.0 / n_valid) * weight : Scalar(0);
   inf_grad_.setZero(inference_.outputSize(), BN);
   if (bernoulli_) {
     Bernoulli<Scalar>::logPmfBackward(cond_b_, inf_raw_, row_c_, inf_grad_);

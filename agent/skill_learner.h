@@ -106,8 +106,8 @@ class SkillLearnerT {
   // One full update on a sampled batch (B = config.batch_size sequences of N = retrace.sequence_length
   // steps, history H = inference.history). Draws its noise from the learner's RNG. A non-finite loss or
   // gradient skips the update (counted in skippedUpdates()).
-  // q_batch (inference.recent_transitions): when given, eq. 6 is fitted on it instead of on `batch`; it must have
-  // batch's shape. The α2 reward and every other loss still use `batch`.
+  // q_batch (inference.recent_transitions): when given, eq. 6 is fitted on it with weight inference.recent_weight
+  // and on `batch` with the rest; it must have batch's shape. The α2 reward and every other loss use `batch`.
   UpdateStats update(const ReplayBatch& batch, const ReplayBatch* q_batch = nullptr);
 
   // --- the update in parts (tests, the benchmark) ---
@@ -115,7 +115,8 @@ class SkillLearnerT {
   // Computes every loss and gradient into the networks' grads() without changing parameters.
   // Gradients: critic ← ∂ critic_loss/∂ω; policy, embedding ← ∂(−actor_objective)/∂(θ, φ);
   // inference ← ∂(−inference_log_likelihood)/∂ψ. Nothing flows through r̂ or Q_ret.
-  // inference ← ∂(−mean log q)/∂ψ on q_batch instead when one is given (update's q_batch above).
+  // inference ← w ∂(−mean log q of q_batch)/∂ψ + (1 − w) ∂(−mean log q of batch)/∂ψ when q_batch is given
+  // (w = inference.recent_weight; update's q_batch above).
   UpdateStats computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
                                const ReplayBatch* q_batch = nullptr);
   // Adam steps on all networks (if every gradient is finite), the target copy every critic.target_period.
@@ -125,7 +126,8 @@ class SkillLearnerT {
   void computeTargetsAndCriticGradient(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
                                        UpdateStats& stats);
   void computeActorGradient(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise, UpdateStats& stats);
-  void computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats);
+  // weight scales eq. 6's loss (the gradients accumulate): inference.recent_weight mixes two batches.
+  void computeInferenceGradient(const ReplayBatch& batch, UpdateStats& stats, Scalar weight = Scalar(1));
 
   // Fits q_ψ alone to a batch: one Adam step of eq. 6 (max mean log q_ψ(z|a, s^H) of the batch's stored z), with
   // no input noise, every other network unchanged. Returns the batch's mean log q before the step. For a probe:

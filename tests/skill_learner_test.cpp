@@ -305,9 +305,9 @@ TEST(SkillLearner, FitInferenceTakesOneAdamStepOfEq6OnQAlone) {
 }
 
 TEST(SkillLearner, AQBatchTakesEq6AndLeavesEveryOtherGradientOnTheUpdatesBatch) {
-  // inference.recent_transitions: computeGradients(batch, noise, &q_batch) gives the critic, policy and
-  // embedding gradients of computeGradients(batch, noise), q's gradient of computeGradients(q_batch, noise) and
-  // the reward's mean log q of `batch`. The two batches differ, so a mix-up fails.
+  // inference.recent_transitions (recent_weight 1): computeGradients(batch, noise, &q_batch) gives the critic,
+  // policy and embedding gradients of computeGradients(batch, noise), q's gradient of computeGradients(q_batch,
+  // noise) and the reward's mean log q of `batch`. The two batches differ, so a mix-up fails.
   for (const std::string family : {"gaussian", "bernoulli"}) {
     GradFixture f(family, "embedding", [](LearnerConfig& c) { c.inference.input_noise = 0.1; });
     ReplayBuffer replay(3, 2, f.learner->zSize());
@@ -329,6 +329,15 @@ TEST(SkillLearner, AQBatchTakesEq6AndLeavesEveryOtherGradientOnTheUpdatesBatch) 
     EXPECT_EQ(f.learner->policyNet().grads(), policy) << family;
     EXPECT_EQ(f.learner->embeddingNet().grads(), embedding) << family;
     EXPECT_LE((f.learner->inferenceNet().grads() - q_other).cwiseAbs().maxCoeff(), 1e-12) << family;
+    // inference.recent_weight = 0.3: q's gradient is 0.3 of the recent batch's and 0.7 of the update's batch's
+    GradFixture g(family, "embedding", [](LearnerConfig& c) {
+      c.inference.input_noise = 0.1;
+      c.inference.recent_weight = 0.3;
+    });
+    g.learner->computeGradients(g.batch, g.noise, &q_batch);
+    EXPECT_LE((g.learner->inferenceNet().grads() - (0.3 * q_other + 0.7 * q_own)).cwiseAbs().maxCoeff(), 1e-12)
+        << family;
+    EXPECT_EQ(g.learner->criticNet().grads(), critic) << family;
   }
 }
 
