@@ -174,6 +174,7 @@ Checkpoint makeTrainerCheckpoint(Trainer& trainer, bool with_replay) {
   }
   ck.putRng("rng/learner", s.rng);
   ck.putRng("rng/sample", trainer.sampleRng());
+  ck.putRng("rng/q_sample", trainer.qSampleRng());
   for (int k = 0; k < trainer.actorCount(); ++k) {
     const std::string p = "actor/" + std::to_string(k);
     ck.putRng(p + "/rng", trainer.actorRng(k));
@@ -223,9 +224,11 @@ void restoreTrainer(Trainer& trainer, const Checkpoint& ck) {
     v[i] = ck.getVector<float>(p + "/v");
     steps[i] = static_cast<long>(ck.getInt(p + "/step"));
   }
-  Rng learner_rng, sample_rng;
+  Rng learner_rng, sample_rng, q_sample_rng = trainer.qSampleRng();
   ck.getRng("rng/learner", learner_rng);
   ck.getRng("rng/sample", sample_rng);
+  // absent from checkpoints written before inference.recent_transitions, whose runs never drew from it
+  if (ck.has("rng/q_sample")) ck.getRng("rng/q_sample", q_sample_rng);
   const int n_actors = trainer.actorCount();
   std::vector<Rng> actor_rngs(n_actors);
   std::vector<int> next_task(n_actors);
@@ -257,6 +260,7 @@ void restoreTrainer(Trainer& trainer, const Checkpoint& ck) {
   s.updates = updates;
   s.skipped_updates = skipped;
   trainer.sampleRng() = sample_rng;
+  trainer.qSampleRng() = q_sample_rng;
   for (int k = 0; k < n_actors; ++k) {
     trainer.actorRng(k) = actor_rngs[k];
     trainer.setNextTask(k, next_task[k]);

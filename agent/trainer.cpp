@@ -14,6 +14,9 @@ namespace {
 double nowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+// q's recent batches (inference.recent_transitions) draw from their own stream, past any actor's (2 + k, k < 256),
+// so that the update's batches are those of a run without the option
+constexpr std::uint64_t kQSampleStream = 1u << 20;
 // splitmix64: independent seeds for the learner, the sampler and each actor from one run seed
 std::uint64_t mixSeed(std::uint64_t seed, std::uint64_t stream) {
   std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (stream + 1);
@@ -27,7 +30,8 @@ Trainer::Trainer(const dynamics::EnvSpec& spec, const LearnerConfig& config, std
     : config_(config),
       learner_(spec, config, mixSeed(seed, 0)),
       replay_(spec.observation_size, spec.action_size, learner_.zSize(), config.replay.capacity),
-      sample_rng_(mixSeed(seed, 1)) {
+      sample_rng_(mixSeed(seed, 1)),
+      q_sample_rng_(mixSeed(seed, kQSampleStream)) {
   const int n = config_.trainer.deterministic ? 1 : config_.actor.threads;
   for (int k = 0; k < n; ++k) {
     actor_rngs_.emplace_back(mixSeed(seed, 2 + k));
@@ -52,7 +56,7 @@ void Trainer::learnOnce() {
   replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_, batch_);
   const ReplayBatch* q_batch = nullptr;
   if (config_.inference.recent_transitions > 0 && learner_.zSize() > 0) {  // eq. 6 on the recent transitions only
-    replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_,
+    replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, q_sample_rng_,
                    q_batch_, config_.inference.recent_transitions);
     q_batch = &q_batch_;
   }

@@ -72,6 +72,7 @@ class Trainer {
   std::int64_t episodes() const { return episodes_; }
   // RNG states for checkpoints: replay sampling, and one per actor (actor k uses actorRng(k)).
   Rng& sampleRng() { return sample_rng_; }
+  Rng& qSampleRng() { return q_sample_rng_; }  // q's recent batches (inference.recent_transitions)
   Rng& actorRng(int k) { return actor_rngs_.at(k); }
   // Checkpoint restore (agent/learner_checkpoint.h): the config, the actors (their parameter snapshots and
   // task rotation) and the episode counters. Call between train() calls only.
@@ -104,6 +105,7 @@ class Trainer {
   ReplayBatch batch_;
   ReplayBatch q_batch_;  // inference.recent_transitions: q's batch from the last K transitions
   Rng sample_rng_;
+  Rng q_sample_rng_;
   std::vector<Rng> actor_rngs_;
   std::vector<std::unique_ptr<dynamics::Environment>> envs_;
   std::vector<std::unique_ptr<Actor>> actors_;

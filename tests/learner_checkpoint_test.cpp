@@ -129,6 +129,7 @@ TEST(LearnerCheckpoint, SaveAndLoadRestoreWeightsOptimizerStateAndRngStreams) {
   expectSameState(a, b);
   // the RNG streams continue identically
   EXPECT_EQ(a.sampleRng()(), b.sampleRng()());
+  EXPECT_EQ(a.qSampleRng()(), b.qSampleRng()());
   EXPECT_EQ(a.actorRng(0)(), b.actorRng(0)());
   EXPECT_EQ(a.learner().state().rng(), b.learner().state().rng());
   // the replay too: the same bytes
@@ -144,29 +145,34 @@ TEST(LearnerCheckpoint, SaveAndLoadRestoreWeightsOptimizerStateAndRngStreams) {
 }
 
 TEST(LearnerCheckpoint, ResumeWithTheReplayEqualsTheStraightRunBitForBit) {
-  const fs::path dir = tempDir("resume");
-  dynamics::PointMass env(twoGoal());
-  const LearnerConfig c = smallConfig();
-  std::vector<TrainMetrics> straight, split;
-  Trainer s(env.spec(), c, 5);
-  s.train(env, kFull, [&](const TrainMetrics& m) { straight.push_back(m); });
-  {
-    Trainer first(env.spec(), c, 5);
-    first.train(env, kHalf, [&](const TrainMetrics& m) { split.push_back(m); });
-    saveTrainerCheckpoint(first, dir / "ck.bin", true);
-  }  // the first trainer is gone: resume in a new one
-  Trainer second(env.spec(), c, 5);
-  loadTrainerCheckpoint(second, dir / "ck.bin");
-  second.train(env, kFull, [&](const TrainMetrics& m) { split.push_back(m); });
-  EXPECT_EQ(s.learner().updates(), 110);
-  expectSameState(s, second);
-  ASSERT_EQ(straight.size(), split.size());
-  ASSERT_GT(straight.size(), 10u);
-  for (std::size_t i = 0; i < straight.size(); ++i) {
-    SCOPED_TRACE(i);
-    expectSameMetrics(straight[i], split[i]);
+  // also with q's recent batches (inference.recent_transitions), whose sampler stream the checkpoint carries
+  for (const int recent : {0, 60}) {
+    SCOPED_TRACE(recent);
+    const fs::path dir = tempDir("resume");
+    dynamics::PointMass env(twoGoal());
+    LearnerConfig c = smallConfig();
+    c.inference.recent_transitions = recent;
+    std::vector<TrainMetrics> straight, split;
+    Trainer s(env.spec(), c, 5);
+    s.train(env, kFull, [&](const TrainMetrics& m) { straight.push_back(m); });
+    {
+      Trainer first(env.spec(), c, 5);
+      first.train(env, kHalf, [&](const TrainMetrics& m) { split.push_back(m); });
+      saveTrainerCheckpoint(first, dir / "ck.bin", true);
+    }  // the first trainer is gone: resume in a new one
+    Trainer second(env.spec(), c, 5);
+    loadTrainerCheckpoint(second, dir / "ck.bin");
+    second.train(env, kFull, [&](const TrainMetrics& m) { split.push_back(m); });
+    EXPECT_EQ(s.learner().updates(), 110);
+    expectSameState(s, second);
+    ASSERT_EQ(straight.size(), split.size());
+    ASSERT_GT(straight.size(), 10u);
+    for (std::size_t i = 0; i < straight.size(); ++i) {
+      SCOPED_TRACE(i);
+      expectSameMetrics(straight[i], split[i]);
+    }
+    fs::remove_all(dir);
   }
-  fs::remove_all(dir);
 }
 
 // Documented behaviour: without the replay the learner continues from an empty buffer, so the run is not

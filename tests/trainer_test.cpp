@@ -69,6 +69,24 @@ TEST(Trainer, DeterministicModeReproducesItselfBitForBit) {
   EXPECT_EQ(runs[0].back().updates, static_cast<std::int64_t>(0.25 * (runs[0].back().env_steps - 200)));
 }
 
+TEST(Trainer, QsRecentBatchesLeaveTheUpdatesBatchesAsTheyWere) {
+  // inference.recent_transitions draws q's batches from their own stream. With α2 = 0 q feeds nothing back, so
+  // the policy, critic and embedding end bit-identical to a run without the option, and q differs.
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  c.alpha2 = 0;
+  LearnerConfig r = c;
+  r.inference.recent_transitions = 150;
+  Trainer a(env.spec(), c, 42), b(env.spec(), r, 42);
+  a.train(env, 1000);
+  b.train(env, 1000);
+  ASSERT_GT(a.learner().updates(), 100);
+  EXPECT_TRUE((a.learner().policyNet().params().array() == b.learner().policyNet().params().array()).all());
+  EXPECT_TRUE((a.learner().criticNet().params().array() == b.learner().criticNet().params().array()).all());
+  EXPECT_TRUE((a.learner().embeddingNet().params().array() == b.learner().embeddingNet().params().array()).all());
+  EXPECT_FALSE((a.learner().inferenceNet().params().array() == b.learner().inferenceNet().params().array()).all());
+}
+
 TEST(Trainer, ThreadedModeRunsAndHoldsTheReplayRatio) {
   dynamics::PointMass env(twoGoal());
   LearnerConfig c = smallConfig();
