@@ -372,6 +372,13 @@ std::vector<double> seedValues(const PerSeed<double>& per_seed, std::string& lis
   return x;
 }
 
+// A paired difference regularized − unregularized by seed, as summary.md writes it: its mean with the 95 % CI and
+// the seeds where it is negative.
+std::string pairedDifferenceCell(const std::vector<double>& d) {
+  const auto lower = std::count_if(d.begin(), d.end(), [](double x) { return x < 0; });
+  return fmtCi(analysis::aggregate(d)) + "; lower in " + std::to_string(lower) + " of " + std::to_string(d.size());
+}
+
 std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std::ostream&) {
   DidacticConfig c;
   c.study = name_;
@@ -634,11 +641,9 @@ class TwoGoal final : public Didactic {
       // paired by seed: regularized − unregularized
       if (per_seed.count("regularized") && per_seed.count("unregularized")) {
         const std::vector<double> d = pairedInferenceErrorDifference(dir, column);
-        const auto lower = std::count_if(d.begin(), d.end(), [](double x) { return x < 0; });
-        const auto a = analysis::aggregate(d);
         md << "| paired difference regularized − unregularized" << (scaled ? " (σ-scaled)" : " (raw)")
-           << "; seeds where regularized is lower | – | < 0 | " << fmtCi(a) << "; lower in " << lower << " of " << d.size()
-           << " | " << a.n << " |\n";
+           << "; seeds where regularized is lower | – | < 0 | " << pairedDifferenceCell(d) << " | "
+           << analysis::aggregate(d).n << " |\n";
       }
       // The reference a q must beat to have read z from behaviour at all: the task-mean predictor's √(2/π)
       if (scaled) {
@@ -679,9 +684,8 @@ class TwoGoal final : public Didactic {
       }
       if (c.variantNames().size() == 2) {
         const std::vector<double> d = pairedInferenceErrorDifference(dir, "abs_error_scaled", q);
-        const auto lower = std::count_if(d.begin(), d.end(), [](double x) { return x < 0; });
         md << "| probe: paired difference regularized − unregularized, " << who << " (σ-scaled) | – | < 0 | "
-           << fmtCi(analysis::aggregate(d)) << "; lower in " << lower << " of " << d.size() << " | " << d.size() << " |\n";
+           << pairedDifferenceCell(d) << " | " << d.size() << " |\n";
       }
     }
   }
