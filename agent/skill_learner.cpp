@@ -209,11 +209,11 @@ UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, co
     // eq. 6 on the recent batch (inference.recent_transitions) with weight w = inference.recent_weight, and on
     // `batch` with 1 − w: q's forward again on q_batch's segments, actions and z, with the same input noise. The
     // reward's log q of `batch` stays in stats.inference_log_likelihood.
-    const double w = config_.inference.recent_weight;
-    if (w < 1.0) computeInferenceGradient(batch, stats, Scalar(1.0 - w));  // uses batch's forward, still held
     SKILLSPACE_CHECK(q_batch->columns() == batch.columns() && q_batch->s_history.rows() == batch.s_history.rows() &&
                          q_batch->u.rows() == A_ && q_batch->z.rows() == dz_,
                      "SkillLearner: q_batch's shape differs from the update's batch");
+    const double w = config_.inference.recent_weight;
+    if (w < 1.0) computeInferenceGradient(batch, stats, Scalar(1.0 - w));  // uses batch's forward, still held
     UpdateStats q_stats;
     u_ = q_batch->u.cast<Scalar>();
     latentFromBatch(*q_batch, cond_b_);

@@ -55,7 +55,7 @@ std::int64_t Trainer::targetUpdates(std::int64_t env_steps) const {
 void Trainer::learnOnce() {
   replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_, batch_);
   const ReplayBatch* q_batch = nullptr;
-  if (config_.inference.recent_transitions > 0 && learner_.zSize() > 0) {  // eq. 6 on the recent transitions only
+  if (config_.inference.recent_transitions > 0 && learner_.zSize() > 0) {  // eq. 6 also on the recent transitions
     replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, q_sample_rng_,
                    q_batch_, config_.inference.recent_transitions);
     q_batch = &q_batch_;

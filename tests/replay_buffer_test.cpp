@@ -110,8 +110,9 @@ TEST(ReplayBuffer, DrawsSequenceStartsUniformlyOverTransitions) {
 }
 
 TEST(ReplayBuffer, RecentDrawsStartOnlyInTheLastTransitionsAndEveryOneOfThem) {
-  // Episodes 0..3 of 4 steps (16 transitions); recent = 6 covers episode 3 and the last 2 steps of episode 2.
-  ReplayBuffer replay(S, A, Z, 14);  // 14: episode 0 is evicted, so the span's base is not the buffer's start
+  // Episodes 0..3 of 4 steps; a capacity of 14 evicts episode 0 (so the span's base is not the buffer's first
+  // running index), leaving 12 transitions. recent = 6 covers episode 3 and the last 2 steps of episode 2.
+  ReplayBuffer replay(S, A, Z, 14);
   for (int e = 0; e < 4; ++e) replay.add(makeEpisode(e, 4, EpisodeEnd::kTruncated));
   ASSERT_EQ(replay.size(), 12);
   Rng rng(3);
