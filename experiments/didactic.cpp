@@ -31,8 +31,7 @@ void DidacticConfig::validate() const {
   // The rules across sections (agent/learner_budget.h): the replay holds an episode, the batch fits.
   const agent::LearnerShape shape = pointMassShape(env);
   for (const auto& v : variants) agent::checkLearnerFits(learnerFor(v), shape, "learner", "env.horizon");
-  // The fresh-q probe's fit set holds probe_rollouts whole episodes per task.
-  const std::int64_t probe_transitions = std::int64_t(probe_rollouts) * shape.task_count * shape.horizon;
+  const std::int64_t probe_transitions = probeFitTransitions(shape.task_count, shape.horizon);
   if (probe_transitions > kMaxProbeTransitions)
     throw std::invalid_argument("probe_rollouts x tasks x env.horizon must be at most " +
                                 std::to_string(kMaxProbeTransitions) + " transitions, got " +
@@ -170,7 +169,8 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
       std::int64_t bytes = agent::estimateLearnerBytes(c.learnerFor(v), shape);
       if (c.probe_rollouts > 0) {  // the probe's learner (its replay replaced by the fit set) beside the trained one
         agent::LearnerConfig probe = c.learnerFor(v);
-        probe.replay.capacity = std::max(1, c.probe_rollouts * shape.task_count * shape.horizon);  // validate() bounds it
+        // validate() bounds it below int's range
+        probe.replay.capacity = int(std::max<std::int64_t>(1, c.probeFitTransitions(shape.task_count, shape.horizon)));
         bytes += agent::estimateLearnerBytes(probe, shape);
       }
       per_unit = std::max(per_unit, bytes);
@@ -327,7 +327,7 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     agent::ActOptions opt;
     opt.mean_action = false;  // sampled actions, as in the replay q is trained on
     const bool from_replay = c.probe_fit_set == "replay";
-    const int capacity = from_replay ? 1 : std::max(1, c.probe_rollouts * T * c.env.horizon);
+    const int capacity = from_replay ? 1 : int(std::max<std::int64_t>(1, c.probeFitTransitions(T, c.env.horizon)));
     agent::ReplayBuffer rollouts(learner.observationSize(), learner.actionSize(), learner.zSize(), capacity);
     if (!from_replay)
       for (int task = 0; task < T; ++task)

@@ -56,7 +56,11 @@ struct DidacticConfig {
   // learner's replay as the run left it (the data the learner's q was fitted to), to tell what the replay holds
   // from how the learner's q got there. Within a run both q's are scored on the same held-out rollouts; these are
   // drawn after the fit, so they differ between the two fit sets of one seed.
-  static constexpr std::int64_t kMaxProbeTransitions = 10000000;  // probe_rollouts x tasks x env.horizon (validate)
+  static constexpr std::int64_t kMaxProbeTransitions = 10000000;  // probeFitTransitions's bound (validate)
+  // The rollouts fit set's size: probe_rollouts whole episodes per task.
+  std::int64_t probeFitTransitions(std::int64_t tasks, std::int64_t horizon) const {
+    return std::int64_t(probe_rollouts) * tasks * horizon;
+  }
   int probe_rollouts = 0;
   int probe_updates = 10000;
   std::string probe_q_input = "learner";
