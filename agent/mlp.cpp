@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -88,6 +90,22 @@ struct Gemm {
     tiledProduct<true, false>(Map(c, m, n), ConstMap(a, k, m), ConstMap(b, k, n), false);
   }
 };
+
+#if SKILLSPACE_HAVE_LIBXSMM
+// libxsmm's first call, once per process. A build configured with SKILLSPACE_GEMM_TARGET (CMakeLists.txt;
+// x86-64-v3 builds fix hsw) sets its kernels' target here, so that they do not follow the CPU; the
+// LIBXSMM_TARGET environment variable, which libxsmm_init reads, still overrides it (manifest.json's
+// `numerics` names the target used).
+void initLibxsmm() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    libxsmm_init();
+#ifdef SKILLSPACE_GEMM_TARGET
+    if (std::getenv("LIBXSMM_TARGET") == nullptr) libxsmm_set_target_arch(SKILLSPACE_GEMM_TARGET);
+#endif
+  });
+}
+#endif
 
 #if SKILLSPACE_HAVE_LIBXSMM
 template <>
@@ -248,7 +266,7 @@ Mlp<Scalar>::Mlp(int input_size, const std::vector<int>& hidden_sizes, int outpu
   for (int l = 0; l < layerCount(); ++l) largest = std::max(largest, Eigen::Index(sizes_[l]) * sizes_[l + 1]);
   weights_t_.resize(largest);  // the scratch of Gemm::tn
 #if SKILLSPACE_HAVE_LIBXSMM
-  libxsmm_init();  // its first call allocates its registry: here, not in a forward
+  initLibxsmm();  // its first call allocates its registry: here, not in a forward
 #endif
   reserve(max_batch);
 }
@@ -417,8 +435,12 @@ std::string numericsDescription() {
   isa += "+FMA";
 #endif
 #if SKILLSPACE_HAVE_LIBXSMM
-  libxsmm_init();  // the target is known once libxsmm has read the CPU (and LIBXSMM_TARGET)
-  return "compiled for " + isa + "; float GEMM: libxsmm JIT for " + libxsmm_get_target_arch();
+  initLibxsmm();  // the target is known once libxsmm has read the CPU (and LIBXSMM_TARGET)
+  std::string gemm = std::string("libxsmm JIT for ") + libxsmm_get_target_arch();
+#ifdef SKILLSPACE_GEMM_TARGET
+  if (std::getenv("LIBXSMM_TARGET") == nullptr) gemm += ", fixed by the build";
+#endif
+  return "compiled for " + isa + "; float GEMM: " + gemm;
 #else
   return "compiled for " + isa + "; float GEMM: Eigen";
 #endif

@@ -122,11 +122,13 @@ class Mlp {
 };
 
 // What sets the float networks' rounding in this process: the vector instructions the build was compiled
-// for (-march=native: the build machine's) and the float GEMM kernels (libxsmm's JIT picks them for the CPU it
-// runs on, LIBXSMM_TARGET overrides that; or Eigen's). For example "compiled for AVX2+FMA; float GEMM: libxsmm
-// JIT for hsw". A seed's outputs are bit-identical only between runs of one build with the same string:
-// another CPU is another draw of the run-to-run spread (experiments/RESULTS.md, "The main job on a machine
-// without AVX-512"). Written into manifest.json as `numerics`.
+// for (SKILLSPACE_ARCH: -march=native is the build machine's) and the float GEMM kernels (libxsmm's JIT picks
+// them for the CPU it runs on unless the build fixed a target, SKILLSPACE_GEMM_TARGET; LIBXSMM_TARGET
+// overrides both; or Eigen's). For example "compiled for AVX2+FMA; float GEMM: libxsmm JIT for hsw, fixed by
+// the build". A seed's outputs are bit-identical only between runs with the same string: another CPU under a
+// native build is another draw of the run-to-run spread (experiments/RESULTS.md, "The main job on a machine
+// without AVX-512"); an x86-64-v3 build rounds alike on every CPU (docs/DESIGN.md, "One rounding on every
+// CPU"). Written into manifest.json as `numerics`.
 std::string numericsDescription();
 
 extern template struct Elu<float>;
