@@ -18,6 +18,10 @@ case "${1:-}" in
   *) echo "check-portable.sh: unknown argument '$1' (use no argument to check, --update to rewrite $golden)" >&2
      exit 2 ;;
 esac
+if ! grep -qw avx2 /proc/cpuinfo || ! grep -qw fma /proc/cpuinfo; then
+  echo "check-portable.sh: skipped: this CPU has no AVX2 and FMA, which the x86-64-v3 build needs" >&2
+  exit 0
+fi
 build_dir=${SKILLSPACE_PORTABLE_BUILD_DIR:-build-portable}
 cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DSKILLSPACE_ARCH=x86-64-v3 -DSKILLSPACE_GEMM_TARGET=auto \
   -DSKILLSPACE_BUILD_TESTS=OFF >/dev/null
