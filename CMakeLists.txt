@@ -74,7 +74,7 @@ set(SKILLSPACE_COMPILE_OPTIONS -Wall -Wextra -Wno-deprecated-declarations -Wno-m
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   list(APPEND SKILLSPACE_COMPILE_OPTIONS -O3)
 endif()
-# -march=native changes Eigen's alignment and so its ABI: it is PUBLIC on every module, so whatever
+# -march changes Eigen's alignment and so its ABI: it is PUBLIC on every module, so whatever
 # links skillspace (tests, the CLI, an installed consumer) is compiled the same way.
 set(SKILLSPACE_PUBLIC_OPTIONS "")
 if(SKILLSPACE_ARCH)

@@ -3,7 +3,7 @@
 # -DSKILLSPACE_ARCH=x86-64-v3 (AVX2+FMA, libxsmm's hsw kernels fixed by the build), a seed trains to the same
 # bytes on every CPU that runs it. This builds it into build-portable/, runs a short two-goal unit pair
 # (seed 0, 4,000 steps) and compares the SHA-256 of every CSV, training.csv without its wall-time column,
-# with tests/golden/portable-two-goal.sha256, made on another machine kind.
+# with tests/golden/portable-two-goal.sha256, which --update wrote on one machine (its first line names the CPU).
 #   bash scripts/check-portable.sh            # check (exit 1 and the files that differ on a mismatch)
 #   bash scripts/check-portable.sh --update   # rewrite the golden file, after a change that moves the floats
 # A mismatch means either that this CPU rounds otherwise (the promise fails here: report it with the CPU's
