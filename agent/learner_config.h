@@ -89,12 +89,16 @@ struct PolicyConfig {
   double learning_rate = 1e-4;
   double log_std_min = -5.0;  // the upper clamp is log(half the action range) (docs/DESIGN.md)
   double init_log_std = -0.5;  // bias of the raw log-std head at init (inside the clamp, below log(bound))
+  // The first layer's initial weights from z (task-id: from one-hot t) are multiplied by this, so that the codes'
+  // initial actions differ by more than the state's share (1: the plain He init). Only the start changes.
+  double cond_init_scale = 1.0;
   template <class V>
   void visit(V& v) {
     v.field("hidden", hidden, 1, 4096);
     v.field("learning_rate", learning_rate, 1e-12, 1.0);  // > 0: Adam refuses 0
     v.field("log_std_min", log_std_min, -20.0, 5.0);
     v.field("init_log_std", init_log_std, -20.0, 5.0);
+    v.field("cond_init_scale", cond_init_scale, 0.0, 100.0);
   }
   void validate() const { detail::requireHidden(hidden, "policy.hidden"); }
 };

@@ -76,6 +76,7 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
   critic_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, BN);
   critic_target_ = Mlp<Scalar>(critic_in, config_.critic.hidden, 1, (M + 1) * BN);
   policy_.init(rng_, Scalar(0.1));
+  if (cond_ > 0) policy_.weights(0).rightCols(cond_) *= Scalar(config_.policy.cond_init_scale);
   // raw log-std head starts at init_log_std
   policy_.bias(policy_.layerCount() - 1).tail(A_).setConstant(Scalar(config_.policy.init_log_std));
   critic_.init(rng_);

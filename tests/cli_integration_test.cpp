@@ -180,7 +180,9 @@ TEST(Cli, BadInputsExitTwoWithAMessage) {
                              "probe_rollouts x tasks x env.horizon must be at most 10000000 transitions, got 20000000"},
                         Case{"run two-goal --quiet --set 'probe_fit_set=\"all\"'", "probe_fit_set must be one of"},
                         Case{"run two-goal --quiet --set learner.inference.recent_transitions=-1",
-                             "inference.recent_transitions must be an integer in [0, 100000000], got -1"}}) {
+                             "inference.recent_transitions must be an integer in [0, 100000000], got -1"},
+                        Case{"run multigoal --quiet --set learner.policy.cond_init_scale=-1",
+                             "learner.policy.cond_init_scale must be a number in [0, 100], got -1"}}) {
     const Result r = runSkillspace(c.args);
     EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.needle), std::string::npos) << c.args << "\n" << r.output;

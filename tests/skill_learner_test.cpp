@@ -282,6 +282,26 @@ TEST(SkillLearner, InferenceWithoutTheActionReadsTheStatesAlone) {
   }
 }
 
+TEST(SkillLearner, CondInitScaleMultipliesOnlyThePoliciesFirstWeightsFromZOrT) {
+  // policy.cond_init_scale = 3: the first layer's weights from z (task-id: from one-hot t) start 3× the plain
+  // init's, drawn from the same stream; the weights from s, every other layer and every other network do not move.
+  for (const std::string variant : {"embedding", "task-id"}) {
+    GradFixture a("gaussian", variant, [](LearnerConfig& c) { c.policy.cond_init_scale = 3.0; });
+    GradFixture b("gaussian", variant);
+    const auto& pa = a.learner->policyNet();
+    const auto& pb = b.learner->policyNet();
+    const int S = 3, cond = 2;  // the toy spec: 3 state rows; z_size 2, or T = 2 tasks
+    ASSERT_EQ(pa.weights(0).cols(), S + cond) << variant;
+    EXPECT_EQ(pa.weights(0).leftCols(S), pb.weights(0).leftCols(S)) << variant;
+    const Eigen::MatrixXd ratio = pa.weights(0).rightCols(cond).array() / pb.weights(0).rightCols(cond).array();
+    EXPECT_LE((ratio.array() - 3.0).abs().maxCoeff(), 1e-12) << variant;
+    EXPECT_GT(pb.weights(0).rightCols(cond).cwiseAbs().minCoeff(), 0.0) << variant;
+    for (int l = 1; l < pa.layerCount(); ++l) EXPECT_EQ(pa.weights(l), pb.weights(l)) << variant << " layer " << l;
+    for (int l = 0; l < pa.layerCount(); ++l) EXPECT_EQ(pa.bias(l), pb.bias(l)) << variant << " layer " << l;
+    EXPECT_EQ(a.learner->criticNet().params(), b.learner->criticNet().params()) << variant;
+  }
+}
+
 TEST(SkillLearner, FitInferenceTakesOneAdamStepOfEq6OnQAlone) {
   // fitInference: the returned mean log q is the update's (before its step), ψ moves by one Adam step on eq. 6's
   // gradient (the one computeGradients gives), and no other network moves.
