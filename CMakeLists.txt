@@ -16,20 +16,24 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # The instruction set decides the floats' rounding (Eigen's packets, libxsmm's kernels): docs/DESIGN.md,
 # "One rounding on every CPU". native is the fastest on this CPU and rounds as this CPU's kind does;
-# x86-64-v3 (AVX2+FMA) rounds alike on every CPU that runs it; empty is the compiler's default (SSE2).
-set(SKILLSPACE_ARCH native CACHE STRING "-march of every module: native, x86-64-v3 (one rounding on every AVX2 CPU), or empty")
+# x86-64-v3 (AVX2+FMA) rounds alike on every CPU that runs it, and x86-64-v4 (AVX-512) on every AVX-512 CPU;
+# empty is the compiler's default (SSE2).
+set(SKILLSPACE_ARCH native CACHE STRING "-march of every module: native, x86-64-v3 (one rounding on every AVX2 CPU), x86-64-v4 (on every AVX-512 CPU), or empty")
 option(SKILLSPACE_NATIVE "Deprecated: OFF is SKILLSPACE_ARCH empty" ON)
 if(NOT SKILLSPACE_NATIVE AND SKILLSPACE_ARCH STREQUAL "native")
   set(SKILLSPACE_ARCH "")
 endif()
 # libxsmm's JIT picks its kernels for the CPU it runs on; a fixed target makes them the build's choice.
-# auto: hsw (AVX2) with x86-64-v3, else the CPU's own; cpu: the CPU's own (or the LIBXSMM_TARGET variable).
+# auto: hsw (AVX2) with x86-64-v3, skx (AVX-512) with x86-64-v4, else the CPU's own; cpu: the CPU's own (or
+# the LIBXSMM_TARGET variable).
 set(SKILLSPACE_GEMM_TARGET auto CACHE STRING "libxsmm's kernel target: auto, cpu, or a libxsmm name fixed at build time (e.g. hsw)")
 set(_gemm_target "${SKILLSPACE_GEMM_TARGET}")
 if(_gemm_target STREQUAL "auto")
   set(_gemm_target "")
   if(SKILLSPACE_ARCH STREQUAL "x86-64-v3")
     set(_gemm_target hsw)
+  elseif(SKILLSPACE_ARCH STREQUAL "x86-64-v4")
+    set(_gemm_target skx)
   endif()
 elseif(_gemm_target STREQUAL "cpu")
   set(_gemm_target "")

@@ -93,7 +93,7 @@ struct Gemm {
 
 #if SKILLSPACE_HAVE_LIBXSMM
 // libxsmm's first call, once per process. A build configured with SKILLSPACE_GEMM_TARGET (CMakeLists.txt;
-// x86-64-v3 builds fix hsw) sets its kernels' target here, so that they do not follow the CPU; the
+// x86-64-v3 builds fix hsw, x86-64-v4 builds skx) sets its kernels' target here, so that they do not follow the CPU; the
 // LIBXSMM_TARGET environment variable, which libxsmm_init reads, still overrides it (manifest.json's
 // `numerics` names the target used).
 void initLibxsmm() {

@@ -127,8 +127,8 @@ class Mlp {
 // overrides both; or Eigen's). For example "compiled for AVX2+FMA; float GEMM: libxsmm JIT for hsw, fixed by
 // the build". A seed's outputs are bit-identical only between runs with the same string: another CPU under a
 // native build is another draw of the run-to-run spread (experiments/RESULTS.md, "The main job on a machine
-// without AVX-512"); an x86-64-v3 build rounds alike on every CPU (docs/DESIGN.md, "One rounding on every
-// CPU"). Written into manifest.json as `numerics`.
+// without AVX-512"); an x86-64-v3 or x86-64-v4 build rounds alike on every CPU that runs it (docs/DESIGN.md,
+// "One rounding on every CPU"). Written into manifest.json as `numerics`.
 std::string numericsDescription();
 
 extern template struct Elu<float>;
