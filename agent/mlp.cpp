@@ -93,21 +93,24 @@ struct Gemm {
 
 #if SKILLSPACE_HAVE_LIBXSMM
 // libxsmm's first call, once per process. A build configured with SKILLSPACE_GEMM_TARGET (CMakeLists.txt;
-// x86-64-v3 builds fix hsw, x86-64-v4 builds skx) sets its kernels' target here, so that they do not follow the CPU; the
-// LIBXSMM_TARGET environment variable, which libxsmm_init reads, still overrides it (manifest.json's
-// `numerics` names the target used).
-void initLibxsmm() {
+// x86-64-v3 builds fix hsw, x86-64-v4 builds skx) sets its kernels' target here, so that they do not follow
+// the CPU; the LIBXSMM_TARGET environment variable, which libxsmm_init reads, still overrides it. Returns
+// whether the build's target was set (manifest.json's `numerics` says so).
+bool initLibxsmm() {
   static std::once_flag once;
+  static bool fixed_by_build = false;
   std::call_once(once, [] {
     libxsmm_init();
 #ifdef SKILLSPACE_GEMM_TARGET
-    if (std::getenv("LIBXSMM_TARGET") == nullptr) libxsmm_set_target_arch(SKILLSPACE_GEMM_TARGET);
+    if (std::getenv("LIBXSMM_TARGET") == nullptr) {
+      libxsmm_set_target_arch(SKILLSPACE_GEMM_TARGET);
+      fixed_by_build = true;
+    }
 #endif
   });
+  return fixed_by_build;
 }
-#endif
 
-#if SKILLSPACE_HAVE_LIBXSMM
 template <>
 struct Gemm<float> {
   using Matrix = Eigen::MatrixXf;
@@ -435,12 +438,10 @@ std::string numericsDescription() {
   isa += "+FMA";
 #endif
 #if SKILLSPACE_HAVE_LIBXSMM
-  initLibxsmm();  // the target is known once libxsmm has read the CPU (and LIBXSMM_TARGET)
-  std::string gemm = std::string("libxsmm JIT for ") + libxsmm_get_target_arch();
-#ifdef SKILLSPACE_GEMM_TARGET
-  if (std::getenv("LIBXSMM_TARGET") == nullptr) gemm += ", fixed by the build";
-#endif
-  return "compiled for " + isa + "; float GEMM: " + gemm;
+  // the target is known once libxsmm has read the CPU (and LIBXSMM_TARGET), or the build has set it
+  const bool fixed = initLibxsmm();
+  return "compiled for " + isa + "; float GEMM: libxsmm JIT for " + libxsmm_get_target_arch() +
+         (fixed ? ", fixed by the build" : "");
 #else
   return "compiled for " + isa + "; float GEMM: Eigen";
 #endif
