@@ -72,23 +72,38 @@ TaskLayout makeTaskLayout(const PointMassConfig& c) {
 
 namespace {
 
-// The soft arena wall: F = −k (|p| − w) sign(p) on each axis beyond the half width w.
+// The soft arena wall, with stiffness k and half width (or radius) w:
+//   square: F_i = −k (|p_i| − w) sign(p_i) on each axis i beyond |p_i| > w;
+//   circle: F = −k (|p| − w) p/|p| beyond |p| > w.
+// Both are the gradient of the potential ½ k pen², pen the penetration.
 class ArenaWall : public SimTK::Force::Custom::Implementation {
  public:
-  ArenaWall(const SimTK::MobilizedBody& mob, double half_width, double stiffness)
-      : mob_(mob), w_(half_width), k_(stiffness) {}
+  ArenaWall(const SimTK::MobilizedBody& mob, ArenaShape shape, double half_width, double stiffness)
+      : mob_(mob), shape_(shape), w_(half_width), k_(stiffness) {}
   void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>&, SimTK::Vector_<SimTK::Vec3>&,
                  SimTK::Vector& mobility_forces) const override {
+    const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
+    if (shape_ == ArenaShape::kCircle) {
+      const double r = std::hypot(q[0], q[1]);
+      if (r > w_)
+        for (int i = 0; i < 2; ++i)
+          mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * (r - w_) * q[i] / r, mobility_forces);
+      return;
+    }
     for (int i = 0; i < 2; ++i) {
-      const double q = mob_.getOneQ(s, MobilizerQIndex(i));
-      const double pen = std::abs(q) - w_;
-      if (pen > 0) mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * (q > 0 ? 1 : -1), mobility_forces);
+      const double pen = std::abs(q[i]) - w_;
+      if (pen > 0) mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * (q[i] > 0 ? 1 : -1), mobility_forces);
     }
   }
   SimTK::Real calcPotentialEnergy(const SimTK::State& s) const override {
+    const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
+    if (shape_ == ArenaShape::kCircle) {
+      const double pen = std::hypot(q[0], q[1]) - w_;
+      return pen > 0 ? 0.5 * k_ * pen * pen : 0.0;
+    }
     double e = 0;
     for (int i = 0; i < 2; ++i) {
-      const double pen = std::abs(mob_.getOneQ(s, MobilizerQIndex(i))) - w_;
+      const double pen = std::abs(q[i]) - w_;
       if (pen > 0) e += 0.5 * k_ * pen * pen;
     }
     return e;
@@ -96,6 +111,7 @@ class ArenaWall : public SimTK::Force::Custom::Implementation {
 
  private:
   const SimTK::MobilizedBody& mob_;
+  ArenaShape shape_;
   double w_, k_;
 };
 
@@ -130,7 +146,7 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
     if (config.damping > 0)
       for (int i = 0; i < 2; ++i) SimTK::Force::MobilityLinearDamper(forces, mob, MobilizerUIndex(i), config.damping);
     if (config.wall_stiffness > 0)
-      SimTK::Force::Custom(forces, new ArenaWall(mob, config.arena_half_width, config.wall_stiffness));
+      SimTK::Force::Custom(forces, new ArenaWall(mob, config.arena_shape, config.arena_half_width, config.wall_stiffness));
     system.realizeTopology();
     default_state = system.getDefaultState();
     system.realizeModel(default_state);

@@ -32,6 +32,9 @@ namespace skillspace::dynamics {
 // How the reward varies inside a goal region (PointMassConfig::goal_reward_profile).
 enum class GoalRewardProfile { kFlat, kCone };
 SKILLSPACE_CHOICES(GoalRewardProfile, {GoalRewardProfile::kFlat, "flat"}, {GoalRewardProfile::kCone, "cone"})
+// The soft arena wall's shape (PointMassConfig::arena_shape).
+enum class ArenaShape { kSquare, kCircle };
+SKILLSPACE_CHOICES(ArenaShape, {ArenaShape::kSquare, "square"}, {ArenaShape::kCircle, "circle"})
 
 struct PointMassConfig {
   std::string task_set = "multigoal";
@@ -56,6 +59,9 @@ struct PointMassConfig {
   // Outside every rewarding goal the reward is 0 either way (the paper's Fig. 2 and 5 draw reward contours
   // inside the goal regions and none outside).
   GoalRewardProfile goal_reward_profile = GoalRewardProfile::kFlat;
+  // The soft wall: "square" pushes back on each axis beyond |x|, |y| > arena_half_width; "circle" pushes back
+  // radially beyond |p| > arena_half_width (the circle's radius), so no direction has a corner to go to.
+  ArenaShape arena_shape = ArenaShape::kSquare;
   double arena_half_width = 1.5;  // m; the soft wall acts beyond it
   double wall_stiffness = 100.0;  // N/m; 0 disables the wall
   double start_noise = 0.01;      // m, std of the start position
@@ -81,6 +87,7 @@ struct PointMassConfig {
     v.field("sequence_first_reward", sequence_first_reward, -1e6, 1e6);
     v.field("goal_reward", goal_reward, -1e6, 1e6);
     v.field("goal_reward_profile", goal_reward_profile);
+    v.field("arena_shape", arena_shape);
     v.field("arena_half_width", arena_half_width, 1e-3, 1e6);
     v.field("wall_stiffness", wall_stiffness, 0.0, 1e9);
     v.field("start_noise", start_noise, 0.0, 10.0);

@@ -259,6 +259,33 @@ TEST(PointMass, ArenaWallPushesBack) {
   EXPECT_LT(env.getVelocity()[0], 0.0);
 }
 
+// The circular wall acts radially: moving out along the diagonal at 1 m/s, the mass stops at the radius plus
+// v √(m/k) (as on an axis) and comes back along the diagonal. The square wall of the same half width leaves this
+// path alone until |x| = |y| = w, so the same start passes r = 1.2 w.
+TEST(PointMass, CircularArenaWallPushesBackRadially) {
+  PointMassConfig c;
+  c.damping = 0;
+  c.horizon = 100;
+  const double w = c.arena_half_width, d = 1.0 / std::sqrt(2.0);
+  auto maxRadius = [&](skillspace::dynamics::ArenaShape shape, Eigen::Vector2d* last_velocity) {
+    c.arena_shape = shape;
+    PointMass env(c);
+    env.resetTo(0, {(w - 0.01) * d, (w - 0.01) * d}, {d, d});
+    double r = 0;
+    for (int k = 0; k < 30; ++k) {
+      const auto o = env.step(Eigen::Vector2d::Zero()).observation;
+      r = std::max(r, std::hypot(o[0], o[1]));
+    }
+    *last_velocity = env.getVelocity();
+    return r;
+  };
+  Eigen::Vector2d v;
+  EXPECT_NEAR(maxRadius(skillspace::dynamics::ArenaShape::kCircle, &v), w + std::sqrt(c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(v[0], 0.0);
+  EXPECT_NEAR(v[0], v[1], 1e-9);  // radial: the velocity stays on the diagonal
+  EXPECT_GT(maxRadius(skillspace::dynamics::ArenaShape::kSquare, &v), 1.2 * w);
+}
+
 // A blow-up: the arena wall at 1e9 N/m under fixed 0.1 s steps of semi-explicit Euler (h² k/m = 1e7, far
 // beyond the explicit stability limit 4) multiplies the penetration by ~1e7 a step until it overflows. The
 // step that sees the non-finite state truncates the episode, counts it once and marks it failed; the
