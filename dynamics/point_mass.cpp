@@ -74,7 +74,9 @@ namespace {
 
 // The soft arena wall, with stiffness k and half width (or radius) w:
 //   square: F_i = −k (|p_i| − w) sign(p_i) on each axis i beyond |p_i| > w;
-//   circle: F = −k (|p| − w) p/|p| beyond |p| > w.
+//   circle: F = −k (|p| − w) p/|p| beyond |p| > w;
+//   diamond: F = −k pen n beyond |x| + |y| > w, with pen = (|x| + |y| − w)/√2 the distance to the edge and
+//            n = (sign x, sign y)/√2 its normal (on an axis, sign 0 = 0: the two edges' normals average).
 // Both are the gradient of the potential ½ k pen², pen the penetration.
 class ArenaWall : public SimTK::Force::Custom::Implementation {
  public:
@@ -90,6 +92,15 @@ class ArenaWall : public SimTK::Force::Custom::Implementation {
           mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * (r - w_) * q[i] / r, mobility_forces);
       return;
     }
+    if (shape_ == ArenaShape::kDiamond) {
+      const double pen = (std::abs(q[0]) + std::abs(q[1]) - w_) / std::sqrt(2.0);
+      if (pen > 0)
+        for (int i = 0; i < 2; ++i) {
+          const double n = (q[i] > 0 ? 1.0 : q[i] < 0 ? -1.0 : 0.0) / std::sqrt(2.0);
+          mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * n, mobility_forces);
+        }
+      return;
+    }
     for (int i = 0; i < 2; ++i) {
       const double pen = std::abs(q[i]) - w_;
       if (pen > 0) mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * (q[i] > 0 ? 1 : -1), mobility_forces);
@@ -99,6 +110,10 @@ class ArenaWall : public SimTK::Force::Custom::Implementation {
     const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
     if (shape_ == ArenaShape::kCircle) {
       const double pen = std::hypot(q[0], q[1]) - w_;
+      return pen > 0 ? 0.5 * k_ * pen * pen : 0.0;
+    }
+    if (shape_ == ArenaShape::kDiamond) {
+      const double pen = (std::abs(q[0]) + std::abs(q[1]) - w_) / std::sqrt(2.0);
       return pen > 0 ? 0.5 * k_ * pen * pen : 0.0;
     }
     double e = 0;

@@ -33,8 +33,9 @@ namespace skillspace::dynamics {
 enum class GoalRewardProfile { kFlat, kCone };
 SKILLSPACE_CHOICES(GoalRewardProfile, {GoalRewardProfile::kFlat, "flat"}, {GoalRewardProfile::kCone, "cone"})
 // The soft arena wall's shape (PointMassConfig::arena_shape).
-enum class ArenaShape { kSquare, kCircle };
-SKILLSPACE_CHOICES(ArenaShape, {ArenaShape::kSquare, "square"}, {ArenaShape::kCircle, "circle"})
+enum class ArenaShape { kSquare, kCircle, kDiamond };
+SKILLSPACE_CHOICES(ArenaShape, {ArenaShape::kSquare, "square"}, {ArenaShape::kCircle, "circle"},
+                   {ArenaShape::kDiamond, "diamond"})
 
 struct PointMassConfig {
   std::string task_set = "multigoal";
@@ -60,7 +61,9 @@ struct PointMassConfig {
   // inside the goal regions and none outside).
   GoalRewardProfile goal_reward_profile = GoalRewardProfile::kFlat;
   // The soft wall: "square" pushes back on each axis beyond |x|, |y| > arena_half_width; "circle" pushes back
-  // radially beyond |p| > arena_half_width (the circle's radius), so no direction has a corner to go to.
+  // radially beyond |p| > arena_half_width (the circle's radius), so no direction has a corner to go to;
+  // "diamond" pushes back beyond |x| + |y| > arena_half_width, the square turned by 45°, whose corners lie on the
+  // axes at arena_half_width (where the four directions' goals are).
   ArenaShape arena_shape = ArenaShape::kSquare;
   double arena_half_width = 1.5;  // m; the soft wall acts beyond it
   double wall_stiffness = 100.0;  // N/m; 0 disables the wall

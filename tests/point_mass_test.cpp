@@ -286,6 +286,37 @@ TEST(PointMass, CircularArenaWallPushesBackRadially) {
   EXPECT_GT(maxRadius(skillspace::dynamics::ArenaShape::kSquare, &v), 1.2 * w);
 }
 
+// The diamond wall |x| + |y| = w: moving out along the diagonal at 1 m/s, the mass meets the edge head-on at
+// radius w/√2 and stops v √(m/k) beyond it; moving out along an axis it meets the corner at w, where the wall's
+// stiffness along the axis is k/2 (two edges at 45°), so it stops v √(2m/k) beyond it, and on the axis. One
+// second (10 steps) is enough to come back from the wall and too short to cross the 2.1 m to the far edge.
+TEST(PointMass, DiamondArenaWallHasItsCornersOnTheAxes) {
+  PointMassConfig c;
+  c.damping = 0;
+  c.horizon = 100;
+  c.arena_shape = skillspace::dynamics::ArenaShape::kDiamond;
+  const double w = c.arena_half_width, d = 1.0 / std::sqrt(2.0);
+  auto maxRadius = [&](Eigen::Vector2d start, Eigen::Vector2d velocity, Eigen::Vector2d* last_velocity) {
+    PointMass env(c);
+    env.resetTo(0, start, velocity);
+    double r = 0;
+    for (int k = 0; k < 10; ++k) {
+      const auto o = env.step(Eigen::Vector2d::Zero()).observation;
+      r = std::max(r, std::hypot(o[0], o[1]));
+    }
+    *last_velocity = env.getVelocity();
+    return r;
+  };
+  Eigen::Vector2d v;
+  const double r0 = w * d - 0.01;
+  EXPECT_NEAR(maxRadius({r0 * d, r0 * d}, {d, d}, &v), w * d + std::sqrt(c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(v[0], 0.0);
+  EXPECT_NEAR(v[0], v[1], 1e-9);
+  EXPECT_NEAR(maxRadius({w - 0.01, 0}, {1, 0}, &v), w + std::sqrt(2 * c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(v[0], 0.0);
+  EXPECT_EQ(v[1], 0.0);
+}
+
 // A blow-up: the arena wall at 1e9 N/m under fixed 0.1 s steps of semi-explicit Euler (h² k/m = 1e7, far
 // beyond the explicit stability limit 4) multiplies the penetration by ~1e7 a step until it overflows. The
 // step that sees the non-finite state truncates the episode, counts it once and marks it failed; the
