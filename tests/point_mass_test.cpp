@@ -51,6 +51,24 @@ double maxErrorAgainstClosedForm(const PointMassConfig& c, int steps) {
   return err;
 }
 
+// The mass coasting from `start` at `velocity` without damping or actions for `steps` control periods: the
+// largest distance from the origin it reaches, and its velocity at the end.
+struct Coast {
+  double max_radius = 0;
+  Eigen::Vector2d final_velocity;
+};
+Coast coast(const PointMassConfig& c, const Eigen::Vector2d& start, const Eigen::Vector2d& velocity, int steps) {
+  PointMass env(c);
+  env.resetTo(0, start, velocity);
+  Coast out;
+  for (int k = 0; k < steps; ++k) {
+    const auto o = env.step(Eigen::Vector2d::Zero()).observation;
+    out.max_radius = std::max(out.max_radius, std::hypot(o[0], o[1]));
+  }
+  out.final_velocity = env.getVelocity();
+  return out;
+}
+
 }  // namespace
 
 TEST(PointMass, MatchesClosedFormWithinOneNanometreAtTightAccuracy) {
@@ -261,29 +279,21 @@ TEST(PointMass, ArenaWallPushesBack) {
 
 // The circular wall acts radially: moving out along the diagonal at 1 m/s, the mass stops at the radius plus
 // v √(m/k) (as on an axis) and comes back along the diagonal. The square wall of the same half width leaves this
-// path alone until |x| = |y| = w, so the same start passes r = 1.2 w.
+// path alone until |x| = |y| = w, so the same start passes r = 1.2 w. One second (10 steps) is enough to come
+// back from the wall and too short to cross the arena.
 TEST(PointMass, CircularArenaWallPushesBackRadially) {
   PointMassConfig c;
   c.damping = 0;
   c.horizon = 100;
+  c.arena_shape = skillspace::dynamics::ArenaShape::kCircle;
   const double w = c.arena_half_width, d = 1.0 / std::sqrt(2.0);
-  auto maxRadius = [&](skillspace::dynamics::ArenaShape shape, Eigen::Vector2d* last_velocity) {
-    c.arena_shape = shape;
-    PointMass env(c);
-    env.resetTo(0, {(w - 0.01) * d, (w - 0.01) * d}, {d, d});
-    double r = 0;
-    for (int k = 0; k < 30; ++k) {
-      const auto o = env.step(Eigen::Vector2d::Zero()).observation;
-      r = std::max(r, std::hypot(o[0], o[1]));
-    }
-    *last_velocity = env.getVelocity();
-    return r;
-  };
-  Eigen::Vector2d v;
-  EXPECT_NEAR(maxRadius(skillspace::dynamics::ArenaShape::kCircle, &v), w + std::sqrt(c.mass / c.wall_stiffness), 0.02);
-  EXPECT_LT(v[0], 0.0);
-  EXPECT_NEAR(v[0], v[1], 1e-9);  // radial: the velocity stays on the diagonal
-  EXPECT_GT(maxRadius(skillspace::dynamics::ArenaShape::kSquare, &v), 1.2 * w);
+  const Eigen::Vector2d start = (w - 0.01) * Eigen::Vector2d(d, d), out(d, d);
+  const Coast circle = coast(c, start, out, 10);
+  EXPECT_NEAR(circle.max_radius, w + std::sqrt(c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(circle.final_velocity[0], 0.0);
+  EXPECT_NEAR(circle.final_velocity[0], circle.final_velocity[1], 1e-9);  // radial: it stays on the diagonal
+  c.arena_shape = skillspace::dynamics::ArenaShape::kSquare;
+  EXPECT_GT(coast(c, start, out, 10).max_radius, 1.2 * w);
 }
 
 // The diamond wall |x| + |y| = w: moving out along the diagonal at 1 m/s, the mass meets the edge head-on at
@@ -295,26 +305,15 @@ TEST(PointMass, DiamondArenaWallHasItsCornersOnTheAxes) {
   c.damping = 0;
   c.horizon = 100;
   c.arena_shape = skillspace::dynamics::ArenaShape::kDiamond;
-  const double w = c.arena_half_width, d = 1.0 / std::sqrt(2.0);
-  auto maxRadius = [&](Eigen::Vector2d start, Eigen::Vector2d velocity, Eigen::Vector2d* last_velocity) {
-    PointMass env(c);
-    env.resetTo(0, start, velocity);
-    double r = 0;
-    for (int k = 0; k < 10; ++k) {
-      const auto o = env.step(Eigen::Vector2d::Zero()).observation;
-      r = std::max(r, std::hypot(o[0], o[1]));
-    }
-    *last_velocity = env.getVelocity();
-    return r;
-  };
-  Eigen::Vector2d v;
-  const double r0 = w * d - 0.01;
-  EXPECT_NEAR(maxRadius({r0 * d, r0 * d}, {d, d}, &v), w * d + std::sqrt(c.mass / c.wall_stiffness), 0.02);
-  EXPECT_LT(v[0], 0.0);
-  EXPECT_NEAR(v[0], v[1], 1e-9);
-  EXPECT_NEAR(maxRadius({w - 0.01, 0}, {1, 0}, &v), w + std::sqrt(2 * c.mass / c.wall_stiffness), 0.02);
-  EXPECT_LT(v[0], 0.0);
-  EXPECT_EQ(v[1], 0.0);
+  const double w = c.arena_half_width, d = 1.0 / std::sqrt(2.0), r0 = w * d - 0.01;
+  const Coast diagonal = coast(c, r0 * Eigen::Vector2d(d, d), {d, d}, 10);
+  EXPECT_NEAR(diagonal.max_radius, w * d + std::sqrt(c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(diagonal.final_velocity[0], 0.0);
+  EXPECT_NEAR(diagonal.final_velocity[0], diagonal.final_velocity[1], 1e-9);
+  const Coast axis = coast(c, {w - 0.01, 0}, {1, 0}, 10);
+  EXPECT_NEAR(axis.max_radius, w + std::sqrt(2 * c.mass / c.wall_stiffness), 0.02);
+  EXPECT_LT(axis.final_velocity[0], 0.0);
+  EXPECT_EQ(axis.final_velocity[1], 0.0);
 }
 
 // A blow-up: the arena wall at 1e9 N/m under fixed 0.1 s steps of semi-explicit Euler (h² k/m = 1e7, far
