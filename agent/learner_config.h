@@ -57,6 +57,9 @@ struct EmbeddingConfig {
   double init_log_std = 0.0;        // Gaussian: log σ of every task at initialization (0: σ = 1, the prior's)
   double init_mean_scale = 1.0;     // Gaussian: the initial means are this times a Glorot-random map of one-hot(t)
                                     // (1: the old init; 0: every task starts at the prior's mean 0)
+  bool shared_bias = true;          // true: the linear map's bias, shared by every task, moves all tasks' parameters
+                                    // alike; false: a per-task table (each task's parameters are its own column
+                                    // of the map, the bias stays 0)
   double temperature = 0.5;         // τ of the binary Concrete relaxation
   double logit_bound = 10.0;        // Bernoulli logits clamped to ±bound (saturation, docs/DESIGN.md pitfalls)
   bool straight_through = true;     // networks see hard z (true) or the relaxed z̃ (false: a smooth
@@ -70,6 +73,7 @@ struct EmbeddingConfig {
     v.field("log_std_max", log_std_max, -20.0, 20.0);
     v.field("init_log_std", init_log_std, -20.0, 20.0);
     v.field("init_mean_scale", init_mean_scale, 0.0, 100.0);
+    v.field("shared_bias", shared_bias);
     v.field("temperature", temperature, 1e-3, 100.0);
     v.field("logit_bound", logit_bound, 1e-3, 1e3);
     v.field("straight_through", straight_through);

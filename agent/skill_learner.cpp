@@ -91,6 +91,12 @@ SkillLearnerT<Scalar>::SkillLearnerT(const dynamics::EnvSpec& spec, const Learne
       embedding_.weights(0).bottomRows(dz_).setZero();
       embedding_.bias(0).tail(dz_).setConstant(Scalar(config_.embedding.init_log_std));
     }
+    // A per-task table: the bias folded into every task's column, then held at 0 (its gradient is zeroed in
+    // computeActorGradient), so each task's parameters move only with that task's own column.
+    if (!config_.embedding.shared_bias) {
+      embedding_.weights(0).colwise() += embedding_.bias(0);
+      embedding_.bias(0).setZero();
+    }
     const int q_in = static_cast<int>(config_.inference.inputSize(S_, A_));  // [s^H; a] or s^H
     inference_ = Mlp<Scalar>(q_in, config_.inference.hidden, bernoulli_ ? dz_ : 2 * dz_, BN);
     inference_.init(rng_);
@@ -444,6 +450,7 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
                             Scalar(config_.embedding.log_std_max), dtask_b_, emb_grad_.bottomRows(dz_), bound_mode_);
   }
   embedding_.backward(emb_grad_, Backprop::kParams);
+  if (!config_.embedding.shared_bias) embedding_.grads().tail(embedding_.bias(0).size()).setZero();
 }
 
 // One pass of the actor loss at the conditioning `cond` (the fresh z, the replay's z, one-hot t or nothing):

@@ -302,6 +302,38 @@ TEST(SkillLearner, CondInitScaleMultipliesOnlyThePoliciesFirstWeightsFromZOrT) {
   }
 }
 
+TEST(SkillLearner, PerTaskEmbeddingTableHoldsTheSharedBiasAtZero) {
+  // embedding.shared_bias = false: the init folds the bias into each task's column (the same per-task parameters
+  // as the shared-bias init), the bias's gradient is 0 where the shared bias gets the sum of the tasks' columns'
+  // (one-hot inputs), the columns' gradients are the shared-bias learner's, and after Adam steps the bias is
+  // still 0.
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    // log σ starts at −0.3, so the Gaussian's bias is not 0 at init and the fold is seen
+    GradFixture shared(family, "embedding", [](LearnerConfig& c) { c.embedding.init_log_std = -0.3; });
+    GradFixture table(family, "embedding", [](LearnerConfig& c) {
+      c.embedding.init_log_std = -0.3;
+      c.embedding.shared_bias = false;
+    });
+    auto& es = shared.learner->embeddingNet();
+    auto& et = table.learner->embeddingNet();
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(es.inputSize(), es.inputSize());
+    EXPECT_LE((es.forward(I) - et.forward(I)).cwiseAbs().maxCoeff(), 1e-15) << family;
+    EXPECT_TRUE(et.bias(0).isZero()) << family;
+    if (family == "gaussian") EXPECT_GT(es.bias(0).cwiseAbs().maxCoeff(), 0.1);
+    shared.learner->computeGradients(shared.batch, shared.noise);
+    table.learner->computeGradients(table.batch, table.noise);
+    const Eigen::MatrixXd gw = es.weightGrad(0);
+    EXPECT_GT(gw.cwiseAbs().maxCoeff(), 1e-8) << family << ": the embedding must get a gradient";
+    EXPECT_LE((es.biasGrad(0) - gw.rowwise().sum()).cwiseAbs().maxCoeff(), 1e-12) << family;
+    EXPECT_LE((et.weightGrad(0) - gw).cwiseAbs().maxCoeff(), 1e-12) << family;
+    EXPECT_TRUE(et.biasGrad(0).isZero()) << family;
+    table.learner->applyGradients();
+    for (int k = 0; k < 3; ++k) table.learner->update(table.batch);
+    EXPECT_TRUE(et.bias(0).isZero()) << family;
+    EXPECT_GT((et.forward(I) - es.forward(I)).cwiseAbs().maxCoeff(), 1e-8) << family << ": the table must move";
+  }
+}
+
 TEST(SkillLearner, FitInferenceTakesOneAdamStepOfEq6OnQAlone) {
   // fitInference: the returned mean log q is the update's (before its step), ψ moves by one Adam step on eq. 6's
   // gradient (the one computeGradients gives), and no other network moves.
