@@ -77,7 +77,7 @@ namespace {
 //   circle: F = −k (|p| − w) p/|p| beyond |p| > w;
 //   diamond: F = −k pen n beyond |x| + |y| > w, with pen = (|x| + |y| − w)/√2 the distance to the edge and
 //            n = (sign x, sign y)/√2 its normal (on an axis, sign 0 = 0: the two edges' normals average).
-// Both are the gradient of the potential ½ k pen², pen the penetration.
+// Each is the gradient of the potential ½ k pen², pen the penetration.
 class ArenaWall : public SimTK::Force::Custom::Implementation {
  public:
   ArenaWall(const SimTK::MobilizedBody& mob, ArenaShape shape, double half_width, double stiffness)
