@@ -24,6 +24,29 @@ double median(std::vector<double> x) {
   return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
 }
 
+double subsetPassFraction(int n, int k, const std::function<bool(const std::vector<int>& seeds)>& passes,
+                          long long* count, long long max_subsets) {
+  if (count) *count = 0;
+  if (k < 1 || k >= n) return NAN;
+  long double total = 1;  // C(n, k), stopped once above the cap
+  for (int i = 1; i <= k && total <= max_subsets; ++i) total = total * (n - k + i) / i;
+  if (total > max_subsets + 0.5L) return NAN;
+  std::vector<int> s(k);
+  for (int i = 0; i < k; ++i) s[i] = i;
+  long long judged = 0, passed = 0;
+  while (true) {
+    ++judged;
+    passed += passes(s);
+    int i = k - 1;  // the next subset in lexicographic order
+    while (i >= 0 && s[i] == n - k + i) --i;
+    if (i < 0) break;
+    ++s[i];
+    for (int j = i + 1; j < k; ++j) s[j] = s[j - 1] + 1;
+  }
+  if (count) *count = judged;
+  return static_cast<double>(passed) / static_cast<double>(judged);
+}
+
 std::string fmtCi(const analysis::Aggregate& a, int precision) {
   char buf[128];
   std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, a.mean, precision, a.ci95_low, precision, a.ci95_high);
@@ -58,6 +81,23 @@ std::vector<double> values(const PerSeed<double>& per_seed) {
   return x;
 }
 
+// "; 5-seed subsets passing: 56 % of 15504" for a run of more than 5 seeds, "" otherwise.
+std::string subsetText(int n, const std::function<bool(const std::vector<int>&)>& passes) {
+  long long count = 0;
+  const double f = subsetPassFraction(n, 5, passes, &count);
+  if (!std::isfinite(f)) return "";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "; 5-seed subsets passing: %.0f %% of %lld", 100 * f, count);
+  return buf;
+}
+
+template <class T>
+std::vector<T> pick(const std::vector<T>& x, const std::vector<int>& seeds) {
+  std::vector<T> r;
+  for (int i : seeds) r.push_back(x[i]);
+  return r;
+}
+
 DidacticConfig readDidacticConfig(const fs::path& dir, const std::string& study) {
   DidacticConfig c;
   c.study = study;
@@ -78,7 +118,9 @@ Evidence judgeGoalsCovered(const fs::path& dir, const Claim& claim) {
   const double med = median(e.per_seed);
   e.reproduced = e.available && med >= claim.target;
   std::ostringstream text;
-  text << "median " << med << (med == 1 ? " goal" : " goals") << "; per seed " << join(e.per_seed);
+  text << "median " << med << (med == 1 ? " goal" : " goals") << "; per seed " << join(e.per_seed)
+       << subsetText(static_cast<int>(e.per_seed.size()),
+                     [&](const std::vector<int>& s) { return median(pick(e.per_seed, s)) >= claim.target; });
   e.text = text.str();
   return e;
 }
@@ -94,7 +136,12 @@ Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
   const double ratio = median(kl.k13) / median(kl.others);
   e.reproduced = e.available && kl.smallest == seeds && median(kl.k13) <= claim.target * median(kl.others);
   std::ostringstream text;
-  text << "smallest in " << kl.smallest << " of " << seeds << " seeds; median ratio " << ratio;
+  text << "smallest in " << kl.smallest << " of " << seeds << " seeds; median ratio " << ratio
+       << subsetText(seeds, [&](const std::vector<int>& s) {
+            for (int i : s)
+              if (!(kl.k13[i] < kl.others[i])) return false;
+            return median(pick(kl.k13, s)) <= claim.target * median(pick(kl.others, s));
+          });
   e.text = text.str();
   return e;
 }
@@ -108,9 +155,16 @@ Evidence judgeInferenceError(const fs::path& dir, const std::string& column) {
   e.available = !e.per_seed.empty();
   const auto a = analysis::aggregate(e.per_seed);
   std::ostringstream text;
-  text << "lower in " << lower << " of " << e.per_seed.size() << " seeds; paired difference " << fmtCi(a);
+  const auto rule = [](const std::vector<double>& d) {
+    const int below = static_cast<int>(std::count_if(d.begin(), d.end(), [](double v) { return v < 0; }));
+    const auto agg = analysis::aggregate(d);
+    return !d.empty() && agg.n >= 2 && agg.ci95_high < 0 && 5 * below >= 4 * int(d.size());
+  };
+  text << "lower in " << lower << " of " << e.per_seed.size() << " seeds; paired difference " << fmtCi(a)
+       << subsetText(static_cast<int>(e.per_seed.size()),
+                     [&](const std::vector<int>& s) { return rule(pick(e.per_seed, s)); });
   e.text = text.str();
-  e.reproduced = e.available && a.n >= 2 && a.ci95_high < 0 && 5 * lower >= 4 * int(e.per_seed.size());
+  e.reproduced = e.available && rule(e.per_seed);
   return e;
 }
 Evidence judgeInferenceErrorScaled(const fs::path& dir, const Claim&) { return judgeInferenceError(dir, "abs_error_scaled"); }

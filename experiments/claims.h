@@ -7,6 +7,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -83,6 +84,13 @@ DuplicateKl duplicateKl(const std::filesystem::path& dir);
 // two-goal: per seed run with both variants, regularized − unregularized mean `column` (`q` as above).
 std::vector<double> pairedInferenceErrorDifference(const std::filesystem::path& dir, const std::string& column,
                                                    const std::string& q = "");
+
+// The fraction of the k-element subsets of the seeds {0, ..., n - 1} on which `passes` holds, when k < n and
+// there are at most `max_subsets` of them; NaN otherwise. `*count` (if given) gets the number of subsets judged.
+// summary.md reports it for the 5-seed subsets of a run with more seeds: how often a 5-seed sample of these
+// seeds would pass the rule that the whole run is judged by.
+double subsetPassFraction(int n, int k, const std::function<bool(const std::vector<int>& seeds)>& passes,
+                          long long* count = nullptr, long long max_subsets = 1000000);
 
 // The median (the mean of the middle two for an even count); NaN when empty.
 double median(std::vector<double> x);

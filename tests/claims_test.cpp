@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -72,6 +74,26 @@ TEST(Claims, SeedLabelsSortAsNumbersAndOtherLabelsAfterThem) {
   EXPECT_EQ(keys, (std::vector<std::string>{"1", "2", "9", "10", "seed"}));
 }
 
+TEST(Claims, SubsetPassFractionJudgesEveryKSubsetOnce) {
+  auto without0 = [](const std::vector<int>& s) { return std::find(s.begin(), s.end(), 0) == s.end(); };
+  long long count = 0;
+  EXPECT_DOUBLE_EQ(subsetPassFraction(6, 5, without0, &count), 1.0 / 6);  // only {1, ..., 5}
+  EXPECT_EQ(count, 6);
+  // C(19, 4) / C(20, 5) = 3876 / 15504 of the subsets hold seed 0, each subset seen once and in order
+  std::set<std::vector<int>> seen;
+  const double with0 = subsetPassFraction(20, 5, [&](const std::vector<int>& s) {
+    EXPECT_TRUE(std::is_sorted(s.begin(), s.end()) && s.front() >= 0 && s.back() < 20);
+    seen.insert(s);
+    return !std::is_sorted(s.begin(), s.end()) || s.front() == 0;
+  }, &count);
+  EXPECT_EQ(count, 15504);
+  EXPECT_EQ(seen.size(), 15504u);
+  EXPECT_DOUBLE_EQ(with0, 3876.0 / 15504);
+  EXPECT_TRUE(std::isnan(subsetPassFraction(5, 5, without0, &count)));  // no proper subset
+  EXPECT_EQ(count, 0);
+  EXPECT_TRUE(std::isnan(subsetPassFraction(60, 5, without0, &count, 1000000)));  // C(60, 5) = 5,461,512
+}
+
 TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
   const fs::path d = freshDir("multigoal");
   const Claim& bernoulli = claim("multigoal", "bernoulli", "4 of 4");
@@ -92,6 +114,12 @@ TEST(Claims, MultigoalJudgesTheMedianOfTheGoalsCovered) {
   // one goal is singular
   writeCoverage(d, {2, 1, 1});
   EXPECT_EQ(bernoulli.judge(d, bernoulli).text, "median 1 goal; per seed 2, 1, 1");
+  // more than 5 seeds: the 5-seed subsets judged by the same rule. Dropping a seed at 4 leaves median 0, dropping
+  // one at 0 leaves median 4: 3 of the 6 pass, while the whole run (median 2) does not
+  writeCoverage(d, {4, 4, 4, 0, 0, 0});
+  e = bernoulli.judge(d, bernoulli);
+  EXPECT_FALSE(e.reproduced);
+  EXPECT_EQ(e.text, "median 2 goals; per seed 4, 4, 4, 0, 0, 0; 5-seed subsets passing: 50 % of 6");
   fs::remove_all(d);
 }
 
@@ -114,6 +142,11 @@ TEST(Claims, DuplicateTasksNeedsTheSmallestInEverySeedAndTheRatioBound) {
   EXPECT_FALSE(dup.judge(d, dup).reproduced);  // smallest in both, but median 1.25 > 0.1 × 9
   write({{10, 0.5, 20}, {0.1, 0.2, 9}});
   EXPECT_FALSE(dup.judge(d, dup).reproduced);  // seed 1: KL(t1‖t3) is not the smallest
+  // six seeds, seed 5 not the smallest: only the subset without it passes (ratios 0.05 against 10)
+  write({{10, 0.5, 20}, {10, 0.5, 20}, {10, 0.5, 20}, {10, 0.5, 20}, {10, 0.5, 20}, {0.1, 0.5, 20}});
+  const Evidence e = dup.judge(d, dup);
+  EXPECT_FALSE(e.reproduced);
+  EXPECT_NE(e.text.find("; 5-seed subsets passing: 17 % of 6"), std::string::npos) << e.text;
   fs::remove_all(d);
 }
 
@@ -132,6 +165,13 @@ TEST(Claims, TwoGoalNeedsLowerInFourOfFiveSeedsAndAPairedCiBelowZero) {
   EXPECT_TRUE(scaled.judge(d, scaled).reproduced) << scaled.judge(d, scaled).text;
   write({0.5, 0.4, 0.6, 1.5, 1.45}, {1.0, 1.1, 0.9, 1.0, 1.2});
   EXPECT_FALSE(scaled.judge(d, scaled).reproduced);  // lower in 3 of 5
+  // seven seeds, lower in 6 of 7 (the whole run passes: −0.386 [−0.666, −0.106]). The 6 subsets of 5 without
+  // seed 3 are lower in 5 of 5 and pass; the 15 with it (differences −0.5 four times and +0.3) have a CI up to
+  // +0.104 and fail
+  write({0.5, 0.5, 0.5, 1.3, 0.5, 0.5, 0.5}, {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0});
+  const Evidence e = scaled.judge(d, scaled);
+  EXPECT_TRUE(e.reproduced) << e.text;
+  EXPECT_NE(e.text.find("; 5-seed subsets passing: 29 % of 21"), std::string::npos) << e.text;
   // the raw-units claim reads the other column (equal there: never lower)
   const Claim& raw = claim("two-goal", "regularized", "raw");
   EXPECT_FALSE(raw.judge(d, raw).reproduced);
