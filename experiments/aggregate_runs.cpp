@@ -65,7 +65,19 @@ RunConfig readRunConfig(const fs::path& path) {
   } catch (const std::runtime_error& e) {
     throw ConfigError(e.what());
   }
-  flatten(c.table, "", c.keys);
+  // Compared as this binary resolves it (the study's configure and resolvedConfig): a key added since the run
+  // was made counts at its default, so a run written before the key existed aggregates with one written after.
+  toml::table table = c.table;
+  if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");  // checked by no study here
+  toml::table resolved;
+  try {
+    auto study = makeStudy(table["study"].value_or(std::string()));
+    study->configure(table);
+    resolved = parseToml(study->resolvedConfig(), path.string());
+  } catch (const std::exception& e) {
+    throw ConfigError(path.string() + ": " + e.what());
+  }
+  flatten(resolved, "", c.keys);
   c.keys.erase("seeds");
   // Where a run's pre-trained learners came from (manipulation-transfer, versatility): on SLURM one
   // manipulation-pretrain directory per seed (experiments/scripts/manipulation_slurm.sh), so it differs by seed.

@@ -788,6 +788,33 @@ TEST(ReportAggregate, RunsOfDifferentConfigsAreRefusedNamingTheKey) {
   fs::remove_all(none);
 }
 
+// A run made before a key existed has no line for it: it aggregates with a newer run that has the key at its
+// default (the configs are compared as this binary resolves them), and not with one that has another value.
+TEST(ReportAggregate, ARunWrittenBeforeAKeyExistedCountsItAtItsDefault) {
+  const fs::path out = tempDir("older");
+  runSeed(kRandom, out, 0);
+  runSeed(kRandom, out, 1);
+  const fs::path older = out / "seed-1" / "config.toml";
+  std::string text = readFile(older);
+  const std::string line = "arena_shape = \"square\"\n";
+  ASSERT_NE(text.find(line), std::string::npos) << text;
+  text.erase(text.find(line), line.size());
+  skillspace::reports::writeFileAtomic(older, text);
+  Result r = runSkillspace("report " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(out / "episodes.csv"));
+  fs::remove_all(out / "episodes.csv");
+  const fs::path newer = out / "seed-0" / "config.toml";
+  text = readFile(newer);
+  text.replace(text.find(line), line.size(), "arena_shape = \"circle\"\n");
+  skillspace::reports::writeFileAtomic(newer, text);
+  r = runSkillspace("report " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("`env.arena_shape` ('square' vs 'circle')"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "episodes.csv")) << "nothing is written on a refusal";
+  fs::remove_all(out);
+}
+
 TEST(ReportAggregate, ASweepGetsOneTableRowPerCombinationAndClaim) {
   const fs::path out = tempDir("sweep");
   for (const std::string radius : {"0.25", "0.3"})
