@@ -54,7 +54,8 @@ void flatten(const toml::table& t, const std::string& prefix, std::map<std::stri
 
 struct RunConfig {
   toml::table table;
-  std::map<std::string, std::string> keys;  // without `seeds` and `pretrain_dir`
+  std::unique_ptr<Study> study;             // configured with `table`, its pretrain_dir blanked
+  std::map<std::string, std::string> keys;  // of study->resolvedConfig(), without `seeds` and `pretrain_dir`
 };
 
 RunConfig readRunConfig(const fs::path& path) {
@@ -67,13 +68,15 @@ RunConfig readRunConfig(const fs::path& path) {
   }
   // Compared as this binary resolves it (the study's configure and resolvedConfig): a key added since the run
   // was made counts at its default, so a run written before the key existed aggregates with one written after.
+  // pretrain_dir differs by seed (manipulation_slurm.sh: one pre-training directory each) and is not checked
+  // again here; the aggregate's config names none (each run's config.toml has its own).
   toml::table table = c.table;
-  if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");  // checked by no study here
+  if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");
   toml::table resolved;
   try {
-    auto study = makeStudy(table["study"].value_or(std::string()));
-    study->configure(table);
-    resolved = parseToml(study->resolvedConfig(), path.string());
+    c.study = makeStudy(table["study"].value_or(std::string()));
+    c.study->configure(table);
+    resolved = parseToml(c.study->resolvedConfig(), path.string());
   } catch (const std::exception& e) {
     throw ConfigError(path.string() + ": " + e.what());
   }
@@ -122,7 +125,7 @@ std::vector<std::string> aggregateDirectory(const fs::path& out, const std::stri
   std::vector<std::string> written;
   const fs::path target = rel.empty() ? out : out / rel;
   const fs::path first = rel.empty() ? runs.front() : runs.front() / rel;
-  const RunConfig config = readRunConfig(first / "config.toml");
+  RunConfig config = readRunConfig(first / "config.toml");
   for (const auto& run : runs) {
     const fs::path p = (rel.empty() ? run : run / rel) / "config.toml";
     requireSameConfig(config, first / "config.toml", readRunConfig(p), p);
@@ -149,16 +152,11 @@ std::vector<std::string> aggregateDirectory(const fs::path& out, const std::stri
   }
 
   const std::string study_name = config.table["study"].value_or(std::string());
-  auto study = makeStudy(study_name);
-  // pretrain_dir differs by seed (manipulation_slurm.sh: one pre-training directory each) and is not checked
-  // again here; the aggregate's config names none (each run's config.toml has its own).
-  toml::table table = config.table;
-  if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");
-  study->configure(table);
-  study->setSeeds(seeds);
+  Study& study = *config.study;  // configured by readRunConfig
+  study.setSeeds(seeds);
   reports::writeFileAtomic(target / "config.toml", "# Aggregate of the runs named in manifest.json (`skillspace report`): "
                                                    "their config with the union of their seeds.\n" +
-                                                       study->resolvedConfig());
+                                                       study.resolvedConfig());
   reports::RunManifest m;
   m.study = study_name;
   m.skillspace_version = SKILLSPACE_VERSION;
