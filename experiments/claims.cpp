@@ -115,12 +115,13 @@ Evidence judgeGoalsCovered(const fs::path& dir, const Claim& claim) {
   Evidence e;
   e.per_seed = values(goalsCoveredPerSeed(dir, claim.variant, c.coverage_min_fraction));
   e.available = !e.per_seed.empty();
+  const auto rule = [&](const std::vector<double>& goals) { return median(goals) >= claim.target; };
   const double med = median(e.per_seed);
-  e.reproduced = e.available && med >= claim.target;
+  e.reproduced = e.available && rule(e.per_seed);
   std::ostringstream text;
   text << "median " << med << (med == 1 ? " goal" : " goals") << "; per seed " << join(e.per_seed)
        << subsetText(static_cast<int>(e.per_seed.size()),
-                     [&](const std::vector<int>& s) { return median(pick(e.per_seed, s)) >= claim.target; });
+                     [&](const std::vector<int>& s) { return rule(pick(e.per_seed, s)); });
   e.text = text.str();
   return e;
 }
@@ -134,14 +135,18 @@ Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
   const int seeds = static_cast<int>(kl.k13.size());
   e.available = seeds > 0;
   const double ratio = median(kl.k13) / median(kl.others);
-  e.reproduced = e.available && kl.smallest == seeds && median(kl.k13) <= claim.target * median(kl.others);
+  // the rule on the seeds `s` (indices into kl's vectors)
+  const auto rule = [&](const std::vector<int>& s) {
+    for (int i : s)
+      if (!(kl.k13[i] < kl.others[i])) return false;
+    return median(pick(kl.k13, s)) <= claim.target * median(pick(kl.others, s));
+  };
+  std::vector<int> all(seeds);
+  for (int i = 0; i < seeds; ++i) all[i] = i;
+  e.reproduced = e.available && rule(all);
   std::ostringstream text;
   text << "smallest in " << kl.smallest << " of " << seeds << " seeds; median ratio " << ratio
-       << subsetText(seeds, [&](const std::vector<int>& s) {
-            for (int i : s)
-              if (!(kl.k13[i] < kl.others[i])) return false;
-            return median(pick(kl.k13, s)) <= claim.target * median(pick(kl.others, s));
-          });
+       << subsetText(seeds, rule);
   e.text = text.str();
   return e;
 }
