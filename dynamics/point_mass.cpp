@@ -84,47 +84,38 @@ class ArenaWall : public SimTK::Force::Custom::Implementation {
       : mob_(mob), shape_(shape), w_(half_width), k_(stiffness) {}
   void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>&, SimTK::Vector_<SimTK::Vec3>&,
                  SimTK::Vector& mobility_forces) const override {
-    const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
-    if (shape_ == ArenaShape::kCircle) {
-      const double r = std::hypot(q[0], q[1]);
-      if (r > w_)
-        for (int i = 0; i < 2; ++i)
-          mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * (r - w_) * q[i] / r, mobility_forces);
-      return;
-    }
-    if (shape_ == ArenaShape::kDiamond) {
-      const double pen = (std::abs(q[0]) + std::abs(q[1]) - w_) / std::sqrt(2.0);
-      if (pen > 0)
-        for (int i = 0; i < 2; ++i) {
-          const double n = (q[i] > 0 ? 1.0 : q[i] < 0 ? -1.0 : 0.0) / std::sqrt(2.0);
-          mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * n, mobility_forces);
-        }
-      return;
-    }
-    for (int i = 0; i < 2; ++i) {
-      const double pen = std::abs(q[i]) - w_;
-      if (pen > 0) mob_.applyOneMobilityForce(s, MobilizerUIndex(i), -k_ * pen * (q[i] > 0 ? 1 : -1), mobility_forces);
-    }
+    double f[2];
+    wall(s, f);
+    for (int i = 0; i < 2; ++i)
+      if (f[i] != 0) mob_.applyOneMobilityForce(s, MobilizerUIndex(i), f[i], mobility_forces);
   }
   SimTK::Real calcPotentialEnergy(const SimTK::State& s) const override {
-    const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
-    if (shape_ == ArenaShape::kCircle) {
-      const double pen = std::hypot(q[0], q[1]) - w_;
-      return pen > 0 ? 0.5 * k_ * pen * pen : 0.0;
-    }
-    if (shape_ == ArenaShape::kDiamond) {
-      const double pen = (std::abs(q[0]) + std::abs(q[1]) - w_) / std::sqrt(2.0);
-      return pen > 0 ? 0.5 * k_ * pen * pen : 0.0;
-    }
-    double e = 0;
-    for (int i = 0; i < 2; ++i) {
-      const double pen = std::abs(q[i]) - w_;
-      if (pen > 0) e += 0.5 * k_ * pen * pen;
-    }
-    return e;
+    double f[2];
+    return wall(s, f);
   }
 
  private:
+  // The wall's force on x and y into f, and its potential energy.
+  double wall(const SimTK::State& s, double f[2]) const {
+    const double q[2] = {mob_.getOneQ(s, MobilizerQIndex(0)), mob_.getOneQ(s, MobilizerQIndex(1))};
+    const auto sign = [](double v) { return v > 0 ? 1.0 : v < 0 ? -1.0 : 0.0; };
+    f[0] = f[1] = 0;
+    if (shape_ == ArenaShape::kSquare) {
+      double e = 0;
+      for (int i = 0; i < 2; ++i) {
+        const double pen = std::abs(q[i]) - w_;
+        if (pen > 0) f[i] = -k_ * pen * sign(q[i]), e += 0.5 * k_ * pen * pen;
+      }
+      return e;
+    }
+    const double r = std::hypot(q[0], q[1]);
+    const double pen = shape_ == ArenaShape::kCircle ? r - w_ : (std::abs(q[0]) + std::abs(q[1]) - w_) / std::sqrt(2.0);
+    if (pen <= 0) return 0;
+    for (int i = 0; i < 2; ++i)  // along the outward normal: p/|p| (circle), (sign x, sign y)/√2 (diamond)
+      f[i] = shape_ == ArenaShape::kCircle ? -k_ * pen * q[i] / r : -k_ * pen * (sign(q[i]) / std::sqrt(2.0));
+    return 0.5 * k_ * pen * pen;
+  }
+
   const SimTK::MobilizedBody& mob_;
   ArenaShape shape_;
   double w_, k_;
