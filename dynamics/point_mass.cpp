@@ -222,7 +222,10 @@ struct PointMass::Impl : SimbodyEnvironment::Simulation {
   // SimbodyEnvironment::Simulation: the force is a DiscreteForces input on x and y.
   SimTK::Integrator& updIntegrator() override { return *integ; }
   void applyAction(SimTK::State& s, const Eigen::VectorXd& force) override {
-    for (int i = 0; i < 2; ++i) applied.setOneMobilityForce(s, mob, MobilizerUIndex(i), force[i]);
+    const double norm = force.norm();
+    const double scale =
+        config.force_limit == ForceLimit::kDisk && norm > config.force_bound ? config.force_bound / norm : 1.0;
+    for (int i = 0; i < 2; ++i) applied.setOneMobilityForce(s, mob, MobilizerUIndex(i), scale * force[i]);
   }
   void advanceTo(double t_end) override { stepper->stepTo(t_end); }
   void finishStep(int task, StepResult& r) override {

@@ -36,12 +36,18 @@ SKILLSPACE_CHOICES(GoalRewardProfile, {GoalRewardProfile::kFlat, "flat"}, {GoalR
 enum class ArenaShape { kSquare, kCircle, kDiamond };
 SKILLSPACE_CHOICES(ArenaShape, {ArenaShape::kSquare, "square"}, {ArenaShape::kCircle, "circle"},
                    {ArenaShape::kDiamond, "diamond"})
+// The set of forces the actuator can apply (PointMassConfig::force_limit).
+enum class ForceLimit { kBox, kDisk };
+SKILLSPACE_CHOICES(ForceLimit, {ForceLimit::kBox, "box"}, {ForceLimit::kDisk, "disk"})
 
 struct PointMassConfig {
   std::string task_set = "multigoal";
   double mass = 1.0;              // kg
   double damping = 1.0;           // N s/m, on x and y
   double force_bound = 1.0;       // N, each component clipped to [−bound, bound]
+  // "box": the force is the clipped action, so a diagonal push is √2 times as strong as one along an axis;
+  // "disk": the clipped action is then scaled down to |F| ≤ force_bound, the same bound in every direction.
+  ForceLimit force_limit = ForceLimit::kBox;
   double control_period = 0.1;    // s per step
   int horizon = 50;               // steps per episode
   Integrator integrator = Integrator::kRkMerson;  // makeIntegrator (dynamics/simbody_environment.h)
@@ -76,6 +82,7 @@ struct PointMassConfig {
     v.field("mass", mass, 1e-3, 1e3);
     v.field("damping", damping, 0.0, 1e3);
     v.field("force_bound", force_bound, 1e-6, 1e3);
+    v.field("force_limit", force_limit);
     v.field("control_period", control_period, 1e-4, 10.0);
     v.field("horizon", horizon, 1, 100000);
     v.field("integrator", integrator);

@@ -264,6 +264,43 @@ TEST(PointMass, OutOfBoundActionsAreClippedAndCounted) {
   EXPECT_EQ(env.counters().clipped_steps, 1);
 }
 
+// env.force_limit = "disk": a force beyond |F| = bound is scaled back onto the circle, along its own direction;
+// one inside it, or the same action under "box", is applied as it is. One undamped step from rest:
+// x = F t² / (2 m) per component.
+TEST(PointMass, DiskForceLimitBoundsTheForceInEveryDirection) {
+  PointMassConfig c = freeConfig();
+  c.damping = 0;
+  c.accuracy = 1e-12;
+  c.physics_step = 0.01;
+  const double t = c.control_period, per_newton = t * t / (2 * c.mass);
+  const auto endpoint = [&](skillspace::dynamics::ForceLimit limit, const Eigen::Vector2d& action) {
+    PointMassConfig cc = c;
+    cc.force_limit = limit;
+    PointMass env(cc);
+    env.resetTo(0, {0, 0}, {0, 0});
+    env.step(action);
+    return Eigen::Vector2d(env.getPosition()[0], env.getPosition()[1]);
+  };
+  using skillspace::dynamics::ForceLimit;
+  const Eigen::Vector2d diagonal(1.0, 1.0), slanted(3.0, -0.5), inside(0.6, 0.6), axis(1.0, 0.0);
+  // Box: the diagonal push is (1, 1) N, √2 N in all.
+  EXPECT_NEAR(endpoint(ForceLimit::kBox, diagonal)[0], per_newton, 1e-10);
+  // Disk: (1, 1)/√2 N; (3, −0.5) is clipped to the box's (1, −0.5) first, then scaled to norm 1.
+  const Eigen::Vector2d d = endpoint(ForceLimit::kDisk, diagonal);
+  EXPECT_NEAR(d[0], per_newton / std::sqrt(2.0), 1e-10);
+  EXPECT_NEAR(d[1], per_newton / std::sqrt(2.0), 1e-10);
+  const Eigen::Vector2d s = endpoint(ForceLimit::kDisk, slanted);
+  const double n = std::hypot(1.0, 0.5);
+  EXPECT_NEAR(s[0], per_newton / n, 1e-10);
+  EXPECT_NEAR(s[1], -0.5 * per_newton / n, 1e-10);
+  for (const Eigen::Vector2d& a : {inside, axis}) {
+    const Eigen::Vector2d disk = endpoint(ForceLimit::kDisk, a), box = endpoint(ForceLimit::kBox, a);
+    EXPECT_NEAR(disk[0], a[0] * per_newton, 1e-10);
+    EXPECT_NEAR(disk[1], a[1] * per_newton, 1e-10);
+    EXPECT_EQ(disk, box);
+  }
+}
+
 TEST(PointMass, ArenaWallPushesBack) {
   PointMassConfig c;
   c.damping = 0;
