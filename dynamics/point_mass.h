@@ -46,7 +46,8 @@ struct PointMassConfig {
   double damping = 1.0;           // N s/m, on x and y
   double force_bound = 1.0;       // N, each component clipped to [−bound, bound]
   // "box": the force is the clipped action, so a diagonal push is √2 times as strong as one along an axis;
-  // "disk": the clipped action is then scaled down to |F| ≤ force_bound, the same bound in every direction.
+  // "disk": the clipped action is then scaled down to |F| ≤ force_bound, the same bound in every direction
+  // (counters().clipped_steps counts the per-component clipping only).
   ForceLimit force_limit = ForceLimit::kBox;
   double control_period = 0.1;    // s per step
   int horizon = 50;               // steps per episode
