@@ -68,8 +68,10 @@ RunConfig readRunConfig(const fs::path& path) {
   }
   // Compared as this binary resolves it (the study's configure and resolvedConfig): a key added since the run
   // was made counts at its default, so a run written before the key existed aggregates with one written after.
-  // pretrain_dir differs by seed (manipulation_slurm.sh: one pre-training directory each) and is not checked
-  // again here; the aggregate's config names none (each run's config.toml has its own).
+  // pretrain_dir, where a run's pre-trained learners came from (manipulation-transfer, versatility), differs by
+  // seed on SLURM (experiments/scripts/manipulation_slurm.sh: one manipulation-pretrain directory each): it is
+  // blanked before configuring, so that the aggregate's config names none (each run's config.toml has its own),
+  // and left out of the comparison.
   toml::table table = c.table;
   if (table.contains("pretrain_dir")) table.insert_or_assign("pretrain_dir", "");
   toml::table resolved;
@@ -82,8 +84,6 @@ RunConfig readRunConfig(const fs::path& path) {
   }
   flatten(resolved, "", c.keys);
   c.keys.erase("seeds");
-  // Where a run's pre-trained learners came from (manipulation-transfer, versatility): on SLURM one
-  // manipulation-pretrain directory per seed (experiments/scripts/manipulation_slurm.sh), so it differs by seed.
   c.keys.erase("pretrain_dir");
   return c;
 }

@@ -156,14 +156,16 @@ Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
 Evidence judgeInferenceError(const fs::path& dir, const std::string& column) {
   Evidence e;
   e.per_seed = pairedInferenceErrorDifference(dir, column);
-  const int lower = static_cast<int>(std::count_if(e.per_seed.begin(), e.per_seed.end(), [](double d) { return d < 0; }));
+  const auto lowerIn = [](const std::vector<double>& d) {  // seeds where the regularized error is the lower
+    return static_cast<int>(std::count_if(d.begin(), d.end(), [](double v) { return v < 0; }));
+  };
+  const int lower = lowerIn(e.per_seed);
   e.available = !e.per_seed.empty();
   const auto a = analysis::aggregate(e.per_seed);
   std::ostringstream text;
-  const auto rule = [](const std::vector<double>& d) {
-    const int below = static_cast<int>(std::count_if(d.begin(), d.end(), [](double v) { return v < 0; }));
+  const auto rule = [&](const std::vector<double>& d) {
     const auto agg = analysis::aggregate(d);
-    return !d.empty() && agg.n >= 2 && agg.ci95_high < 0 && 5 * below >= 4 * int(d.size());
+    return !d.empty() && agg.n >= 2 && agg.ci95_high < 0 && 5 * lowerIn(d) >= 4 * int(d.size());
   };
   text << "lower in " << lower << " of " << e.per_seed.size() << " seeds; paired difference " << fmtCi(a)
        << subsetText(static_cast<int>(e.per_seed.size()),
