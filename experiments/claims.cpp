@@ -135,12 +135,7 @@ Evidence judgeDuplicateKl(const fs::path& dir, const Claim& claim) {
   const int seeds = static_cast<int>(kl.k13.size());
   e.available = seeds > 0;
   const double ratio = median(kl.k13) / median(kl.others);
-  // the rule on the seeds `s` (indices into kl's vectors)
-  const auto rule = [&](const std::vector<int>& s) {
-    for (int i : s)
-      if (!(kl.k13[i] < kl.others[i])) return false;
-    return median(pick(kl.k13, s)) <= claim.target * median(pick(kl.others, s));
-  };
+  const auto rule = [&](const std::vector<int>& s) { return duplicateKlHolds(kl, s, claim.target); };
   std::vector<int> all(seeds);
   for (int i = 0; i < seeds; ++i) all[i] = i;
   e.reproduced = e.available && rule(all);
@@ -322,11 +317,52 @@ DuplicateKl duplicateKl(const fs::path& dir) {
   DuplicateKl out;
   for (const auto& [seed, kl] : finalKlFromFirstTask(dir)) {
     if (!kl.count(1) || !kl.count(2) || !kl.count(3)) continue;
+    out.seeds.push_back(seed);
     out.k13.push_back(kl.at(2));
     out.others.push_back(std::min(kl.at(1), kl.at(3)));
     out.smallest += out.k13.back() < out.others.back();
   }
   return out;
+}
+
+bool duplicateKlHolds(const DuplicateKl& kl, const std::vector<int>& s, double ratio_bound) {
+  if (s.empty()) return false;
+  for (int i : s)
+    if (!(kl.k13[i] < kl.others[i])) return false;
+  return median(pick(kl.k13, s)) <= ratio_bound * median(pick(kl.others, s));
+}
+
+PerSeed<std::vector<double>> finalReturnsPerTask(const fs::path& dir, const std::string& variant) {
+  const auto ret = reports::readCsv(dir / "returns.csv");
+  const auto cv = ret.column("variant"), cs = ret.column("seed"), ce = ret.column("env_steps"), ct = ret.column("task"),
+             cr = ret.column("return_mean");
+  std::map<std::string, std::pair<double, std::map<int, double>>> last;  // seed -> (env_steps, task -> return)
+  for (const auto& r : ret.rows) {
+    if (r[cv] != variant) continue;
+    auto it = last.find(r[cs]);
+    const double steps = num(r[ce]);
+    if (it == last.end() || steps > it->second.first) it = last.insert_or_assign(r[cs], std::make_pair(steps, std::map<int, double>{})).first;
+    if (steps == it->second.first) it->second.second[int(num(r[ct]))] = num(r[cr]);
+  }
+  PerSeed<std::vector<double>> out;
+  for (const auto& [seed, l] : last)
+    for (const auto& [task, v] : l.second) out[seed].push_back(v);
+  return out;
+}
+
+bool duplicateLinesHold(const DuplicateKl& kl, const std::vector<std::vector<double>>& returns,
+                        const std::vector<int>& s, double ratio_bound, double return_line) {
+  if (!duplicateKlHolds(kl, s, ratio_bound)) return false;
+  const std::size_t tasks = returns[s.front()].size();
+  for (std::size_t t = 0; t < tasks; ++t) {
+    double sum = 0;
+    for (int i : s) {
+      if (returns[i].size() != tasks) return false;
+      sum += returns[i][t];
+    }
+    if (!(sum / s.size() >= return_line)) return false;
+  }
+  return tasks > 0;
 }
 
 std::vector<double> pairedInferenceErrorDifference(const fs::path& dir, const std::string& column, const std::string& q) {

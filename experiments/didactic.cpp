@@ -594,6 +594,25 @@ class DuplicateTasks final : public Didactic {
     if (!per_j[2].empty())
       md << "| median KL(t1‖t3) / median min(KL(t1‖t2), KL(t1‖t4)) | embedding | ≈ 0 | " << median(per_j[2]) << " / "
          << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
+    // Issue 10's three lines together (the KL claim's rule and every task's mean final return ≥ 15), on all the
+    // seeds and on every 5-seed subset of them: how often a 5-seed sample would meet them all
+    const auto per_seed_returns = finalReturnsPerTask(dir, "embedding");
+    std::vector<std::vector<double>> returns;
+    for (const auto& s : dk.seeds) returns.push_back(per_seed_returns.count(s) ? per_seed_returns.at(s) : std::vector<double>{});
+    if (seeds_n == 0) return;
+    const double bound = claimsOf(name()).front()->target;
+    const auto lines = [&](const std::vector<int>& s) {
+      return duplicateLinesHold(dk, returns, s, bound, kDuplicateTaskReturnLine);
+    };
+    std::vector<int> all(seeds_n);
+    for (std::size_t i = 0; i < seeds_n; ++i) all[i] = static_cast<int>(i);
+    long long count = 0;
+    const double f = subsetPassFraction(static_cast<int>(seeds_n), 5, lines, &count);
+    md << "| the KL claim's rule and every task's mean final return ≥ " << kDuplicateTaskReturnLine
+       << " (issue 10's three lines) | embedding | – | " << (lines(all) ? "met" : "not met") << " on the " << seeds_n
+       << " seeds";
+    if (std::isfinite(f)) md << "; 5-seed subsets meeting them: " << std::lround(100 * f) << " % of " << count;
+    md << " | " << seeds_n << " |\n";
   }
   // KL over training (no KL rows when the learner has no latent, e.g. --set learner.variant="task-id": no figure then)
   void studyFigures(const std::filesystem::path& dir, const DidacticConfig&, const CsvSchema& schema,

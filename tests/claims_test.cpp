@@ -150,6 +150,60 @@ TEST(Claims, DuplicateTasksNeedsTheSmallestInEverySeedAndTheRatioBound) {
   fs::remove_all(d);
 }
 
+// returns.csv for duplicate-tasks: an earlier evaluation (every task at 0) and the final one, per seed the four
+// tasks' returns; and a row of another variant that must be ignored.
+void writeDuplicateReturns(const fs::path& d, const std::vector<std::array<double, 4>>& ret) {
+  std::string csv = "study,variant,seed,env_steps,task,return_mean,return_std\n";
+  for (std::size_t s = 0; s < ret.size(); ++s)
+    for (int t = 0; t < 4; ++t) {
+      csv += "duplicate-tasks,embedding," + std::to_string(s) + ",1000," + std::to_string(t) + ",0,0\n";
+      csv += "duplicate-tasks,embedding," + std::to_string(s) + ",2000," + std::to_string(t) + "," + std::to_string(ret[s][t]) + ",1\n";
+      csv += "duplicate-tasks,task-id," + std::to_string(s) + ",3000," + std::to_string(t) + ",99,1\n";
+    }
+  skillspace::reports::writeFileAtomic(d / "returns.csv", csv);
+}
+
+TEST(Claims, FinalReturnsPerTaskReadTheVariantsLastEvaluation) {
+  const fs::path d = freshDir("final_returns");
+  writeDuplicateReturns(d, {{{30, 20, 31, 25}}, {{1, 2, 3, 4}}});
+  const auto r = finalReturnsPerTask(d, "embedding");
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r.at("0"), (std::vector<double>{30, 20, 31, 25}));
+  EXPECT_EQ(r.at("1"), (std::vector<double>{1, 2, 3, 4}));
+  EXPECT_EQ(finalReturnsPerTask(d, "task-id").at("1"), (std::vector<double>{99, 99, 99, 99}));
+  fs::remove_all(d);
+}
+
+// Issue 10's three duplicate-tasks lines: the KL rule and every task's mean final return ≥ 15 over the seeds.
+TEST(Claims, DuplicateLinesNeedTheKlRuleAndEveryTasksMeanReturn) {
+  DuplicateKl kl;
+  for (int s = 0; s < 6; ++s) {
+    kl.seeds.push_back(std::to_string(s));
+    kl.k13.push_back(0.5);
+    kl.others.push_back(20);
+  }
+  std::vector<std::vector<double>> ret(6, std::vector<double>{30, 16, 30, 30});
+  const std::vector<int> first5 = {0, 1, 2, 3, 4};
+  EXPECT_TRUE(duplicateLinesHold(kl, ret, first5, 0.1, kDuplicateTaskReturnLine));
+  EXPECT_FALSE(duplicateLinesHold(kl, ret, first5, 0.01, kDuplicateTaskReturnLine));  // ratio 0.025 > 0.01
+  // seed 5's task 2 unlearned: its mean over any 5 seeds with it is (4 × 16 + 0) / 5 = 12.8 < 15, so only the
+  // subset without seed 5 meets the lines; the KL rule alone holds on all 6
+  ret[5][1] = 0;
+  EXPECT_FALSE(duplicateLinesHold(kl, ret, {1, 2, 3, 4, 5}, 0.1, kDuplicateTaskReturnLine));
+  EXPECT_TRUE(duplicateKlHolds(kl, {1, 2, 3, 4, 5}, 0.1));
+  long long count = 0;
+  EXPECT_DOUBLE_EQ(subsetPassFraction(6, 5, [&](const std::vector<int>& s) {
+                     return duplicateLinesHold(kl, ret, s, 0.1, kDuplicateTaskReturnLine);
+                   }, &count), 1.0 / 6);
+  EXPECT_EQ(count, 6);
+  // a mean of exactly 15 meets the line; a seed with its tasks missing fails it
+  ret[5][1] = 11;  // (4 × 16 + 11) / 5 = 15
+  EXPECT_TRUE(duplicateLinesHold(kl, ret, {1, 2, 3, 4, 5}, 0.1, kDuplicateTaskReturnLine));
+  ret[5].clear();
+  EXPECT_FALSE(duplicateLinesHold(kl, ret, {1, 2, 3, 4, 5}, 0.1, kDuplicateTaskReturnLine));
+  EXPECT_FALSE(duplicateLinesHold(kl, ret, {5, 1, 2, 3, 4}, 0.1, kDuplicateTaskReturnLine));
+}
+
 TEST(Claims, TwoGoalNeedsLowerInFourOfFiveSeedsAndAPairedCiBelowZero) {
   const fs::path d = freshDir("two_goal");
   const Claim& scaled = claim("two-goal", "regularized", "σ_t");
