@@ -332,21 +332,22 @@ bool duplicateKlHolds(const DuplicateKl& kl, const std::vector<int>& s, double r
   return median(pick(kl.k13, s)) <= ratio_bound * median(pick(kl.others, s));
 }
 
-PerSeed<std::vector<double>> finalReturnsPerTask(const fs::path& dir, const std::string& variant) {
+std::map<std::string, PerSeed<std::map<int, double>>> finalReturnsPerTask(const fs::path& dir) {
   const auto ret = reports::readCsv(dir / "returns.csv");
   const auto cv = ret.column("variant"), cs = ret.column("seed"), ce = ret.column("env_steps"), ct = ret.column("task"),
              cr = ret.column("return_mean");
-  std::map<std::string, std::pair<double, std::map<int, double>>> last;  // seed -> (env_steps, task -> return)
+  // variant -> seed -> (env_steps, task -> return); a seed's first row starts it
+  std::map<std::string, PerSeed<std::pair<double, std::map<int, double>>>> last;
   for (const auto& r : ret.rows) {
-    if (r[cv] != variant) continue;
-    auto it = last.find(r[cs]);
+    auto& seeds = last[r[cv]];
     const double steps = num(r[ce]);
-    if (it == last.end() || steps > it->second.first) it = last.insert_or_assign(r[cs], std::make_pair(steps, std::map<int, double>{})).first;
+    auto it = seeds.find(r[cs]);
+    if (it == seeds.end() || steps > it->second.first) it = seeds.insert_or_assign(r[cs], std::make_pair(steps, std::map<int, double>{})).first;
     if (steps == it->second.first) it->second.second[int(num(r[ct]))] = num(r[cr]);
   }
-  PerSeed<std::vector<double>> out;
-  for (const auto& [seed, l] : last)
-    for (const auto& [task, v] : l.second) out[seed].push_back(v);
+  std::map<std::string, PerSeed<std::map<int, double>>> out;
+  for (const auto& [variant, seeds] : last)
+    for (const auto& [seed, l] : seeds) out[variant][seed] = l.second;
   return out;
 }
 

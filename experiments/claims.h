@@ -85,14 +85,14 @@ DuplicateKl duplicateKl(const std::filesystem::path& dir);
 // duplicate-tasks' KL rule on the seeds `s` (indices into kl's vectors): KL(t1‖t3) is the smaller in each of them,
 // and its median is at most ratio_bound × the median of the others.
 bool duplicateKlHolds(const DuplicateKl& kl, const std::vector<int>& s, double ratio_bound);
-// Per seed, each task's return at the variant's last evaluation (returns.csv: the rows of the seed's largest
-// env_steps, in task order).
-PerSeed<std::vector<double>> finalReturnsPerTask(const std::filesystem::path& dir, const std::string& variant);
+// Per variant, per seed, each task's return at that seed's last evaluation (returns.csv: the rows of the seed's
+// largest env_steps; task -> return_mean).
+std::map<std::string, PerSeed<std::map<int, double>>> finalReturnsPerTask(const std::filesystem::path& dir);
 // Issue 10's returns line for duplicate-tasks: every task's final return, mean over the seeds, is at least this.
 inline constexpr double kDuplicateTaskReturnLine = 15;
 // Issue 10's three duplicate-tasks lines together on the seeds `s` (indices into kl's vectors): the KL rule
 // (duplicateKlHolds) and every task's mean final return over those seeds ≥ return_line. returns[i] is seed
-// kl.seeds[i]'s per-task final return; a seed with fewer tasks than another fails.
+// kl.seeds[i]'s per-task final return, in task order; a seed with fewer tasks than another fails.
 bool duplicateLinesHold(const DuplicateKl& kl, const std::vector<std::vector<double>>& returns,
                         const std::vector<int>& s, double ratio_bound, double return_line);
 // two-goal: per seed run with both variants, regularized − unregularized mean `column` (`q` as above).

@@ -358,8 +358,6 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
   std::vector<DidacticVariant> variants_;
 };
 
-double num(const std::string& s) { return std::stod(s); }
-
 // Per-seed values in seed order, and in `list` as summary.md prints them ("a, b, c").
 std::vector<double> seedValues(const PerSeed<double>& per_seed, std::string& list) {
   std::vector<double> x;
@@ -397,41 +395,31 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
      << "the 95 % confidence interval of the mean (Student's t); n = number of seeds.\n\n"
      << "| claim | variant | paper | ours (95 % CI) | n |\n|---|---|---|---|---|\n";
 
-  // Final returns per variant (last evaluation of each seed, mean over tasks).
-  const auto ret = reports::readCsv(dir / "returns.csv");
-  {
-    const auto cv = ret.column("variant"), cs = ret.column("seed"), ce = ret.column("env_steps"), cr = ret.column("return_mean");
-    std::map<std::string, PerSeed<std::pair<double, std::vector<double>>>> last;  // variant -> seed -> (steps, returns)
-    for (const auto& r : ret.rows) {
-      auto& l = last[r[cv]][r[cs]];
-      const double steps = num(r[ce]);
-      if (steps > l.first) l = {steps, {}};  // keep the last evaluation only (steps ≥ 0, l starts at 0)
-      if (steps == l.first) l.second.push_back(num(r[cr]));
+  // Final returns per variant (last evaluation of each seed): the mean over tasks, and per task the mean over seeds
+  const auto final_returns = finalReturnsPerTask(dir);
+  const auto finalOf = [&](const std::string& v) {
+    const auto it = final_returns.find(v);
+    return it == final_returns.end() ? PerSeed<std::map<int, double>>{} : it->second;
+  };
+  for (const auto& v : c.variantNames()) {
+    std::vector<double> per_seed;
+    for (const auto& [seed, tasks] : finalOf(v)) {
+      double s = 0;
+      for (const auto& [t, x] : tasks) s += x;
+      per_seed.push_back(s / tasks.size());
     }
-    for (const auto& v : c.variantNames()) {
-      std::vector<double> per_seed;
-      for (const auto& [seed, l] : last[v]) {
-        double s = 0;
-        for (double x : l.second) s += x;
-        per_seed.push_back(s / l.second.size());
-      }
-      const auto a = analysis::aggregate(per_seed);
-      md << "| final evaluation return (mean over tasks) | " << v << " | – | " << fmtCi(a, 2) << " | " << a.n << " |\n";
-    }
-    // Per task: the final return, mean over seeds (the last evaluation of each seed)
-    const auto ct = ret.column("task");
-    for (const auto& v : c.variantNames()) {
-      std::map<std::string, double> last_steps;  // seed -> last evaluation step
-      for (const auto& r : ret.rows)
-        if (r[cv] == v) last_steps[r[cs]] = std::max(last_steps[r[cs]], num(r[ce]));
-      std::map<int, std::vector<double>> per_task;
-      for (const auto& r : ret.rows)
-        if (r[cv] == v && num(r[ce]) == last_steps[r[cs]]) per_task[int(num(r[ct]))].push_back(num(r[cr]));
-      if (per_task.size() < 2) continue;
-      std::ostringstream list;
-      for (const auto& [t, x] : per_task) list << (t ? ", " : "") << "t" << t + 1 << " " << fmtCi(analysis::aggregate(x), 1);
-      md << "| final evaluation return per task | " << v << " | – | " << list.str() << " | " << last_steps.size() << " |\n";
-    }
+    const auto a = analysis::aggregate(per_seed);
+    md << "| final evaluation return (mean over tasks) | " << v << " | – | " << fmtCi(a, 2) << " | " << a.n << " |\n";
+  }
+  for (const auto& v : c.variantNames()) {
+    const auto seeds = finalOf(v);
+    std::map<int, std::vector<double>> per_task;
+    for (const auto& [seed, tasks] : seeds)
+      for (const auto& [t, x] : tasks) per_task[t].push_back(x);
+    if (per_task.size() < 2) continue;
+    std::ostringstream list;
+    for (const auto& [t, x] : per_task) list << (t ? ", " : "") << "t" << t + 1 << " " << fmtCi(analysis::aggregate(x), 1);
+    md << "| final evaluation return per task | " << v << " | – | " << list.str() << " | " << seeds.size() << " |\n";
   }
 
   studyRows(dir, c, md);
@@ -596,10 +584,13 @@ class DuplicateTasks final : public Didactic {
          << median(others) << " = " << median(per_j[2]) / median(others) << " | " << per_j[2].size() << " |\n";
     // Issue 10's three lines together (the KL claim's rule and every task's mean final return ≥ 15), on all the
     // seeds and on every 5-seed subset of them: how often a 5-seed sample would meet them all
-    const auto per_seed_returns = finalReturnsPerTask(dir, "embedding");
-    std::vector<std::vector<double>> returns;
-    for (const auto& s : dk.seeds) returns.push_back(per_seed_returns.count(s) ? per_seed_returns.at(s) : std::vector<double>{});
     if (seeds_n == 0) return;
+    const auto final_returns = finalReturnsPerTask(dir);
+    std::vector<std::vector<double>> returns(seeds_n);  // per seed of dk, in task order
+    if (final_returns.count("embedding"))
+      for (std::size_t i = 0; i < seeds_n; ++i)
+        if (final_returns.at("embedding").count(dk.seeds[i]))
+          for (const auto& [t, x] : final_returns.at("embedding").at(dk.seeds[i])) returns[i].push_back(x);
     const double bound = claimsOf(name()).front()->target;
     const auto lines = [&](const std::vector<int>& s) {
       return duplicateLinesHold(dk, returns, s, bound, kDuplicateTaskReturnLine);

@@ -166,11 +166,12 @@ void writeDuplicateReturns(const fs::path& d, const std::vector<std::array<doubl
 TEST(Claims, FinalReturnsPerTaskReadTheVariantsLastEvaluation) {
   const fs::path d = freshDir("final_returns");
   writeDuplicateReturns(d, {{{30, 20, 31, 25}}, {{1, 2, 3, 4}}});
-  const auto r = finalReturnsPerTask(d, "embedding");
+  const auto all = finalReturnsPerTask(d);
+  const auto& r = all.at("embedding");
   ASSERT_EQ(r.size(), 2u);
-  EXPECT_EQ(r.at("0"), (std::vector<double>{30, 20, 31, 25}));
-  EXPECT_EQ(r.at("1"), (std::vector<double>{1, 2, 3, 4}));
-  EXPECT_EQ(finalReturnsPerTask(d, "task-id").at("1"), (std::vector<double>{99, 99, 99, 99}));
+  EXPECT_EQ(r.at("0"), (std::map<int, double>{{0, 30}, {1, 20}, {2, 31}, {3, 25}}));
+  EXPECT_EQ(r.at("1"), (std::map<int, double>{{0, 1}, {1, 2}, {2, 3}, {3, 4}}));
+  EXPECT_EQ(all.at("task-id").at("1"), (std::map<int, double>{{0, 99}, {1, 99}, {2, 99}, {3, 99}}));
   fs::remove_all(d);
 }
 
