@@ -219,6 +219,11 @@ struct LearnerConfig {
   //   Bernoulli(½) per bit. For a Gaussian it adds the pull μ → 0 that H[p(z|t)] lacks and anchors σ at 1;
   //   for a Bernoulli it equals −β (d ln 2 − H), a larger α1. 0: the paper's objective.
   double prior_kl = 0.0;
+  // - prior_kl schedule: β goes linearly from prior_kl_start to prior_kl over the first prior_kl_anneal_updates
+  //   learner updates (0: constant β). A ramp from 0 keeps the tasks' initial spread (embedding.init_mean_scale)
+  //   while the policy is still learning to read z, where a constant anchor pulls every task to N(0, I) first.
+  double prior_kl_start = 0.0;
+  int prior_kl_anneal_updates = 0;
   // - inference_reward: log-q, r̂ = r + α2 log q_ψ(z|a,s^H) + α3 H[π] (eq. 3); mutual-information,
   //   r̂ = r + α2 (log q_ψ(z|a,s^H) − log p_φ(z|t)) + α3 H[π], the per-step form of the bound of eq. 2 (the
   //   −log p(z|t) pays H[p(z|t)] at every step, like the cross-entropy it is paired with).
@@ -249,9 +254,17 @@ struct LearnerConfig {
   // α2 after `updates` learner updates (the schedule above; 0 for every variant but embedding).
   double alpha2At(long long updates) const {
     if (variant != Variant::kEmbedding) return 0.0;
-    if (alpha2_anneal_updates <= 0 || updates >= alpha2_anneal_updates) return alpha2;
-    const double f = static_cast<double>(updates) / alpha2_anneal_updates;
-    return alpha2_start + (alpha2 - alpha2_start) * f;
+    return linearRamp(alpha2_start, alpha2, alpha2_anneal_updates, updates);
+  }
+  // β of prior_kl after `updates` learner updates (the schedule above).
+  double priorKlAt(long long updates) const {
+    return linearRamp(prior_kl_start, prior_kl, prior_kl_anneal_updates, updates);
+  }
+  // `start` at 0 updates to `end` at `n` updates, linearly, and `end` from then on (and always when n <= 0).
+  static double linearRamp(double start, double end, int n, long long updates) {
+    if (n <= 0 || updates >= n) return end;
+    const double f = static_cast<double>(updates) / n;
+    return start + (end - start) * f;
   }
 
   template <class V>
@@ -262,6 +275,8 @@ struct LearnerConfig {
     v.field("alpha3", alpha3, 0.0, 1e6);
     v.field("batch_size", batch_size, 1, 4096);
     v.field("prior_kl", prior_kl, 0.0, 1e6);
+    v.field("prior_kl_start", prior_kl_start, 0.0, 1e6);
+    v.field("prior_kl_anneal_updates", prior_kl_anneal_updates, 0, 1000000000);
     v.field("inference_reward", inference_reward);
     v.field("alpha2_start", alpha2_start, 0.0, 1e6);
     v.field("alpha2_anneal_updates", alpha2_anneal_updates, 0, 1000000000);

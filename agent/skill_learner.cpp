@@ -395,7 +395,8 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   }
   // KL(p_φ(z|t) ‖ prior) per task, prior N(0, I) or Bernoulli(½): the anchor of LearnerConfig::prior_kl
   double prior_term = 0;
-  if (dz_ > 0 && config_.prior_kl > 0) {
+  const double beta = config_.priorKlAt(updates_);
+  if (dz_ > 0 && beta > 0) {
     prior_zero_.setZero(dz_, T_);
     task_b_.resize(T_);
     if (bernoulli_) Bernoulli<Scalar>::kl(emb_logits_, prior_zero_, task_b_);
@@ -405,7 +406,7 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
 
   // J(θ, φ) = mean_j [Q_ω(s_j, a; z, t) + α3 H[π_θ(·|s_j,z)]] + α1 mean_t H[p_φ(z|t)]   (eq. 5, 14, 15)
   //   − β mean_t KL(p_φ(z|t) ‖ prior)   (LearnerConfig::prior_kl)
-  const double embedding_terms = config_.alpha1 * entropy_term - config_.prior_kl * prior_term;
+  const double embedding_terms = config_.alpha1 * entropy_term - beta * prior_term;
   if (dz_ > 0 && config_.actor_z == ActorZ::kReplay) {
     // θ's gradient at the replay's stored z (the z the states were visited under), φ's at the fresh z; the
     // second pass leaves θ's gradient alone
@@ -420,8 +421,8 @@ void SkillLearnerT<Scalar>::computeActorGradient(const ReplayBatch& batch, const
   // ∂/∂z = ∂Q/∂z + ∂(policy terms)/∂z (actorPass, in dz_new_), then back to φ through the reparameterization
   emb_grad_.setZero(emb_out_.rows(), T_);
   task_a_.setConstant(T_, -alpha1 / Scalar(T_));  // ∂(−α1 mean_t H_t)/∂H_t
-  const bool prior = config_.prior_kl > 0;
-  if (prior) task_b_.setConstant(T_, Scalar(config_.prior_kl) / Scalar(T_));  // ∂(β mean_t KL_t)/∂KL_t
+  const bool prior = beta > 0;
+  if (prior) task_b_.setConstant(T_, Scalar(beta) / Scalar(T_));  // ∂(β mean_t KL_t)/∂KL_t
   if (bernoulli_) {
     // straight-through: ∂L/∂ℓ = ∂L/∂z ⊙ z̃ (1 − z̃) / τ   (eq. 15)
     dz_logits_.setZero(dz_, BN);

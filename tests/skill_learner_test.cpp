@@ -194,6 +194,50 @@ TEST(SkillLearnerGradients, PriorKlAnchorPullsTheGaussianMeanToZeroAndItsObjecti
   EXPECT_GT(kl, 0.1) << "the initial means are not at the prior";
 }
 
+TEST(SkillLearnerGradients, PriorKlScheduleSetsTheAnchorEachUpdatePays) {
+  // prior_kl ramped from 0 over 2 updates: with Q ≡ 0 and α1 = α3 = 0 the actor objective is −β_k mean_t KL,
+  // so it is 0 at the first update, and the full anchor's closed form once the ramp is over.
+  GradFixture f("gaussian", "embedding", [](LearnerConfig& c) {
+    c.prior_kl = 0.5;
+    c.prior_kl_start = 0;
+    c.prior_kl_anneal_updates = 2;
+    c.alpha1 = 0;
+    c.alpha3 = 0;
+  });
+  auto& critic = f.learner->criticNet();
+  critic.weights(critic.layerCount() - 1).setZero();
+  critic.bias(critic.layerCount() - 1).setZero();
+  const auto klNow = [&f] {
+    const Eigen::MatrixXd p = f.learner->embeddingParams();
+    double kl = 0;
+    for (int t = 0; t < p.cols(); ++t)
+      for (int k = 0; k < 2; ++k) kl += -p(2 + k, t) + 0.5 * (std::exp(2 * p(2 + k, t)) + p(k, t) * p(k, t)) - 0.5;
+    return kl / p.cols();
+  };
+  UpdateStats s = f.learner->computeGradients(f.batch, f.noise);
+  EXPECT_EQ(s.actor_objective, 0.0);
+  EXPECT_EQ(f.learner->embeddingNet().grads().norm(), 0.0) << "β = 0 at update 0: nothing moves φ";
+  EXPECT_GT(klNow(), 0.1) << "the initial means are not at the prior";
+  for (int k = 0; k < 3; ++k) f.learner->update(f.batch);  // updates 0, 1, 2: the ramp is over
+  critic.weights(critic.layerCount() - 1).setZero();         // the updates trained the critic: Q ≡ 0 again
+  critic.bias(critic.layerCount() - 1).setZero();
+  s = f.learner->computeGradients(f.batch, f.noise);
+  EXPECT_NEAR(-s.actor_objective, 0.5 * klNow(), 1e-12);
+}
+
+TEST(LearnerConfig, PriorKlScheduleGoesLinearlyFromItsStartToPriorKl) {
+  LearnerConfig c;
+  c.prior_kl = 3.0;
+  c.prior_kl_start = 0.0;
+  c.prior_kl_anneal_updates = 1000;
+  EXPECT_DOUBLE_EQ(c.priorKlAt(0), 0.0);
+  EXPECT_DOUBLE_EQ(c.priorKlAt(250), 0.75);
+  EXPECT_DOUBLE_EQ(c.priorKlAt(1000), 3.0);
+  EXPECT_DOUBLE_EQ(c.priorKlAt(50000), 3.0);
+  c.prior_kl_anneal_updates = 0;
+  EXPECT_DOUBLE_EQ(c.priorKlAt(0), 3.0);
+}
+
 TEST(SkillLearnerGradients, ActorAtTheReplayZMatchesFiniteDifferencesOfBothObjectives) {
   // actor_z = replay: θ ascends the objective at the replay's stored z, φ the one at a fresh z.
   for (const std::string family : {"gaussian", "bernoulli"}) {
@@ -319,7 +363,9 @@ TEST(SkillLearner, PerTaskEmbeddingTableHoldsTheSharedBiasAtZero) {
     const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(es.inputSize(), es.inputSize());
     EXPECT_LE((es.forward(I) - et.forward(I)).cwiseAbs().maxCoeff(), 1e-15) << family;
     EXPECT_TRUE(et.bias(0).isZero()) << family;
-    if (family == "gaussian") EXPECT_GT(es.bias(0).cwiseAbs().maxCoeff(), 0.1);
+    if (family == "gaussian") {
+      EXPECT_GT(es.bias(0).cwiseAbs().maxCoeff(), 0.1);
+    }
     shared.learner->computeGradients(shared.batch, shared.noise);
     table.learner->computeGradients(table.batch, table.noise);
     const Eigen::MatrixXd gw = es.weightGrad(0);
