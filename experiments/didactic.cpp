@@ -397,9 +397,10 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
 
   // Final returns per variant (last evaluation of each seed): the mean over tasks, and per task the mean over seeds
   const auto final_returns = finalReturnsPerTask(dir);
-  const auto finalOf = [&](const std::string& v) {
+  static const PerSeed<std::map<int, double>> kNoSeeds;
+  const auto finalOf = [&](const std::string& v) -> const PerSeed<std::map<int, double>>& {
     const auto it = final_returns.find(v);
-    return it == final_returns.end() ? PerSeed<std::map<int, double>>{} : it->second;
+    return it == final_returns.end() ? kNoSeeds : it->second;
   };
   for (const auto& v : c.variantNames()) {
     std::vector<double> per_seed;
@@ -412,7 +413,7 @@ std::vector<std::string> Didactic::report(const std::filesystem::path& dir, std:
     md << "| final evaluation return (mean over tasks) | " << v << " | – | " << fmtCi(a, 2) << " | " << a.n << " |\n";
   }
   for (const auto& v : c.variantNames()) {
-    const auto seeds = finalOf(v);
+    const auto& seeds = finalOf(v);
     std::map<int, std::vector<double>> per_task;
     for (const auto& [seed, tasks] : seeds)
       for (const auto& [t, x] : tasks) per_task[t].push_back(x);
@@ -587,10 +588,10 @@ class DuplicateTasks final : public Didactic {
     if (seeds_n == 0) return;
     const auto final_returns = finalReturnsPerTask(dir);
     std::vector<std::vector<double>> returns(seeds_n);  // per seed of dk, in task order
-    if (final_returns.count("embedding"))
+    if (const auto v = final_returns.find("embedding"); v != final_returns.end())
       for (std::size_t i = 0; i < seeds_n; ++i)
-        if (final_returns.at("embedding").count(dk.seeds[i]))
-          for (const auto& [t, x] : final_returns.at("embedding").at(dk.seeds[i])) returns[i].push_back(x);
+        if (const auto s = v->second.find(dk.seeds[i]); s != v->second.end())
+          for (const auto& [t, x] : s->second) returns[i].push_back(x);
     const double bound = claimsOf(name()).front()->target;
     const auto lines = [&](const std::vector<int>& s) {
       return duplicateLinesHold(dk, returns, s, bound, kDuplicateTaskReturnLine);

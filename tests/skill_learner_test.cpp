@@ -113,6 +113,26 @@ struct GradFixture {
   }
 };
 
+// Zeroes the critic's output layer, so that Q ≡ 0 and only the actor objective's other terms remain.
+void zeroCriticOutput(GradFixture& f) {
+  auto& critic = f.learner->criticNet();
+  critic.weights(critic.layerCount() - 1).setZero();
+  critic.bias(critic.layerCount() - 1).setZero();
+}
+
+// mean_t KL(N(μ_t, σ_t) ‖ N(0, I)) in closed form, from the fixture's 2-dimensional Gaussian embedding
+// ([μ; log σ] per task).
+double meanGaussianPriorKl(const GradFixture& f) {
+  const Eigen::MatrixXd p = f.learner->embeddingParams();
+  double kl = 0;
+  for (int t = 0; t < p.cols(); ++t)
+    for (int k = 0; k < 2; ++k) {
+      const double mu = p(k, t), ls = p(2 + k, t);
+      kl += -ls + 0.5 * (std::exp(2 * ls) + mu * mu) - 0.5;
+    }
+  return kl / p.cols();
+}
+
 TEST(SkillLearnerGradients, CriticLossMatchesFiniteDifferences) {
   GradFixture f("gaussian");
   EXPECT_LE(gradientError(*f.learner, f.learner->criticNet(), Loss::kCritic, f.batch, f.noise), 1e-5);
@@ -131,9 +151,7 @@ TEST(SkillLearnerGradients, ActorLossIntoGaussianEmbeddingWithEntropyMatchesFini
 TEST(SkillLearnerGradients, EntropyTermsAloneMatchFiniteDifferences) {
   // With the critic's output layer zeroed Q ≡ 0: only α3 H[π] and α1 H[p(z|t)] remain.
   GradFixture f("gaussian");
-  auto& critic = f.learner->criticNet();
-  critic.weights(critic.layerCount() - 1).setZero();
-  critic.bias(critic.layerCount() - 1).setZero();
+  zeroCriticOutput(f);
   EXPECT_LE(gradientError(*f.learner, f.learner->policyNet(), Loss::kActor, f.batch, f.noise), 1e-5);
   EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5);
 }
@@ -165,9 +183,7 @@ TEST(SkillLearnerGradients, PriorKlAnchorIntoBothEmbeddingsMatchesFiniteDifferen
   for (const std::string family : {"gaussian", "bernoulli"}) {
     GradFixture f(family, "embedding", [](LearnerConfig& c) { c.prior_kl = 0.6; });
     EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
-    auto& critic = f.learner->criticNet();
-    critic.weights(critic.layerCount() - 1).setZero();
-    critic.bias(critic.layerCount() - 1).setZero();
+    zeroCriticOutput(f);
     EXPECT_LE(gradientError(*f.learner, f.learner->embeddingNet(), Loss::kActor, f.batch, f.noise), 1e-5) << family;
   }
 }
@@ -179,18 +195,10 @@ TEST(SkillLearnerGradients, PriorKlAnchorPullsTheGaussianMeanToZeroAndItsObjecti
     c.alpha1 = 0;
     c.alpha3 = 0;
   });
-  auto& critic = f.learner->criticNet();
-  critic.weights(critic.layerCount() - 1).setZero();
-  critic.bias(critic.layerCount() - 1).setZero();
-  const Eigen::MatrixXd p = f.learner->embeddingParams();  // [μ; log σ] per task
-  double kl = 0;
-  for (int t = 0; t < p.cols(); ++t)
-    for (int k = 0; k < 2; ++k) {
-      const double mu = p(k, t), ls = p(2 + k, t);
-      kl += -ls + 0.5 * (std::exp(2 * ls) + mu * mu) - 0.5;
-    }
+  zeroCriticOutput(f);
+  const double kl = meanGaussianPriorKl(f);
   const UpdateStats s = f.learner->computeGradients(f.batch, f.noise);
-  EXPECT_NEAR(-s.actor_objective, 0.5 * kl / p.cols(), 1e-12);
+  EXPECT_NEAR(-s.actor_objective, 0.5 * kl, 1e-12);
   EXPECT_GT(kl, 0.1) << "the initial means are not at the prior";
 }
 
@@ -204,25 +212,15 @@ TEST(SkillLearnerGradients, PriorKlScheduleSetsTheAnchorEachUpdatePays) {
     c.alpha1 = 0;
     c.alpha3 = 0;
   });
-  auto& critic = f.learner->criticNet();
-  critic.weights(critic.layerCount() - 1).setZero();
-  critic.bias(critic.layerCount() - 1).setZero();
-  const auto klNow = [&f] {
-    const Eigen::MatrixXd p = f.learner->embeddingParams();
-    double kl = 0;
-    for (int t = 0; t < p.cols(); ++t)
-      for (int k = 0; k < 2; ++k) kl += -p(2 + k, t) + 0.5 * (std::exp(2 * p(2 + k, t)) + p(k, t) * p(k, t)) - 0.5;
-    return kl / p.cols();
-  };
+  zeroCriticOutput(f);
   UpdateStats s = f.learner->computeGradients(f.batch, f.noise);
   EXPECT_EQ(s.actor_objective, 0.0);
   EXPECT_EQ(f.learner->embeddingNet().grads().norm(), 0.0) << "β = 0 at update 0: nothing moves φ";
-  EXPECT_GT(klNow(), 0.1) << "the initial means are not at the prior";
+  EXPECT_GT(meanGaussianPriorKl(f), 0.1) << "the initial means are not at the prior";
   for (int k = 0; k < 3; ++k) f.learner->update(f.batch);  // updates 0, 1, 2: the ramp is over
-  critic.weights(critic.layerCount() - 1).setZero();         // the updates trained the critic: Q ≡ 0 again
-  critic.bias(critic.layerCount() - 1).setZero();
+  zeroCriticOutput(f);  // the updates trained the critic: Q ≡ 0 again
   s = f.learner->computeGradients(f.batch, f.noise);
-  EXPECT_NEAR(-s.actor_objective, 0.5 * klNow(), 1e-12);
+  EXPECT_NEAR(-s.actor_objective, 0.5 * meanGaussianPriorKl(f), 1e-12);
 }
 
 TEST(LearnerConfig, PriorKlScheduleGoesLinearlyFromItsStartToPriorKl) {
