@@ -11,9 +11,7 @@
 #include <utility>
 
 namespace skillspace::agent {
-namespace {
 
-// An unbiased draw from [0, n), n > 0, independent of the standard library's distribution implementation.
 std::int64_t uniformIndex(Rng& rng, std::int64_t n) {
   const std::uint64_t range = static_cast<std::uint64_t>(n);
   const std::uint64_t limit = std::numeric_limits<std::uint64_t>::max() -
@@ -24,6 +22,8 @@ std::int64_t uniformIndex(Rng& rng, std::int64_t n) {
   } while (x >= limit);
   return static_cast<std::int64_t>(x % range);
 }
+
+namespace {
 
 void requireShape(const char* name, Eigen::Index rows, Eigen::Index cols, Eigen::Index want_rows,
                   Eigen::Index want_cols) {
@@ -190,6 +190,7 @@ void ReplayBuffer::sample(int batch_size, int sequence_length, int history, Rng&
   out.terminal.resize(BN);
   out.truncated.resize(BN);
   out.task.resize(BN);
+  out.relabelled.setZero(BN);
   out.step.resize(BN);
   out.length.resize(batch_size);
   out.episode_id.resize(batch_size);

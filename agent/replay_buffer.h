@@ -18,14 +18,24 @@
 
 namespace skillspace::agent {
 
+// An unbiased draw from [0, n), n > 0, independent of the standard library's distribution implementation (so a
+// run draws the same on every platform).
+std::int64_t uniformIndex(Rng& rng, std::int64_t n);
+
 // replay.* keys. The batch size B, the sequence length N (retrace.sequence_length) and the inference
 // history H belong to the learner and are passed to sample().
 struct ReplayConfig {
   int capacity = 100000;  // transitions kept (paper Table 1: 1e5); the oldest whole episodes go first
+  // The fraction of sampled sequences the learner relabels to another task before each update (0: none, the
+  // paper's replay). A relabelled sequence keeps its states and actions and takes a task t' drawn uniformly among
+  // the others, that task's reward for every step (the scene's Environment::taskReward) and a fresh z ~ p(z|t');
+  // Retrace's traces correct for the actions, and q is not fitted on it (SkillLearner::relabel).
+  double relabel_fraction = 0.0;
 
   template <class V>
   void visit(V& v) {
     v.field("capacity", capacity, 1, 100000000);
+    v.field("relabel_fraction", relabel_fraction, 0.0, 1.0);
   }
   // Throws std::invalid_argument naming the key, e.g. "config: replay.capacity must be in [1, 100000000], got 0".
   void validate() const;
@@ -75,6 +85,7 @@ struct ReplayBatch {
   Eigen::VectorXf terminal;   // BN: 1 if the episode ends after this step with a true terminal
   Eigen::VectorXf truncated;  // BN: 1 if the episode ends after this step with a truncation
   Eigen::VectorXi task;       // BN: t
+  Eigen::VectorXf relabelled; // BN: 1 where SkillLearner::relabel gave the sequence another task (0 from sample)
   Eigen::VectorXi step;       // BN: j, the step index inside its episode (-1 for padding)
   Eigen::VectorXi length;     // B: valid steps of each sequence, in [1, N]
   Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> episode_id;  // B: the sampled episode's id (see add)

@@ -201,6 +201,45 @@ UpdateStats SkillLearnerT<Scalar>::update(const ReplayBatch& batch, const Replay
 }
 
 template <typename Scalar>
+int SkillLearnerT<Scalar>::relabel(ReplayBatch& batch, const TaskReward& reward) {
+  const double fraction = config_.replay.relabel_fraction;
+  if (fraction <= 0.0 || T_ < 2) return 0;
+  const int N = batch.sequence_length;
+  if (batch.relabelled.size() != batch.columns()) batch.relabelled.setZero(batch.columns());
+  Eigen::VectorXd next(S_);
+  int count = 0;
+  for (int b = 0; b < batch.batch_size; ++b) {
+    // u ~ U[0, 1) from the top 53 bits: the same draw on every platform
+    const double u = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
+    if (u >= fraction) continue;
+    const int from = batch.task[b * N];
+    int to = static_cast<int>(uniformIndex(rng_, T_ - 1));
+    if (to >= from) ++to;  // uniform over the T − 1 tasks other than `from`
+    double log_b = 0.0;
+    Vector z;
+    if (dz_ > 0) z = sampleLatent(to, rng_, &log_b);
+    for (int j = 0; j < N; ++j) {
+      const int i = b * N + j;
+      batch.task[i] = to;
+      batch.relabelled[i] = 1.0f;
+      if (dz_ > 0) {
+        batch.z.col(i) = z.template cast<float>();
+        batch.log_b_z[i] = static_cast<float>(log_b);
+      }
+      if (batch.valid[i] <= 0) continue;
+      next = batch.s_next.col(i).cast<double>();
+      double r = 0.0;
+      if (!reward(to, next, r))
+        throw std::invalid_argument("replay.relabel_fraction: the scene gives no reward for task " +
+                                    std::to_string(to) + " from an observation (Environment::taskReward); set it to 0");
+      batch.r[i] = static_cast<float>(r);
+    }
+    ++count;
+  }
+  return count;
+}
+
+template <typename Scalar>
 UpdateStats SkillLearnerT<Scalar>::computeGradients(const ReplayBatch& batch, const UpdateNoise<Scalar>& noise,
                                                      const ReplayBatch* q_batch) {
   UpdateStats stats;
@@ -511,7 +550,6 @@ void SkillLearnerT<Scalar>::inferenceForward(const ReplayBatch& batch, const Upd
   // row_a_ = log q_ψ(z|a_j, s_j^H) per column, with the batch's z in cond_b_ and its actions in u_; inf_raw_,
   // inf_mu_, inf_log_std_ keep the forward for computeInferenceGradient. noise: q's input noise (null: none).
   const int BN = batch.columns();
-  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
   row_a_.resize(BN);
   row_a_.setZero();
   if (dz_ == 0) return;
@@ -537,7 +575,9 @@ void SkillLearnerT<Scalar>::inferenceForward(const ReplayBatch& batch, const Upd
                                            Scalar(config_.inference.log_std_max))) /
         double(dz_ * BN);
   }
-  stats.inference_log_likelihood = maskedMean(row_a_, batch.valid, n_valid);
+  q_mask_ = batch.valid;  // eq. 6's columns: the valid ones that relabel() left alone
+  if (batch.relabelled.size() == BN) q_mask_.array() *= 1.0f - batch.relabelled.array();
+  stats.inference_log_likelihood = maskedMean(row_a_, q_mask_, std::max(1.0, static_cast<double>(q_mask_.sum())));
 }
 
 template <typename Scalar>
@@ -561,11 +601,13 @@ void SkillLearnerT<Scalar>::computeInferenceGradient(const ReplayBatch& batch, U
   (void)stats;
   if (dz_ == 0) return;
   const int BN = batch.columns();
-  const double n_valid = std::max(1.0, static_cast<double>(batch.valid.sum()));
   // max_ψ mean_j log q_ψ(z|a_j, s_j^H) on replayed segments with their stored z   (eq. 6); loss = −mean log q.
-  // Uses the forward of computeTargetsAndCriticGradient (the same ψ, inputs and z).
+  // Uses the forward of inferenceForward on this batch (the same ψ, inputs and z), and its mask: the valid
+  // columns that were not relabelled to another task (relabel()).
+  SKILLSPACE_CHECK(q_mask_.size() == BN, "SkillLearner: computeInferenceGradient needs inferenceForward on the batch");
+  const double n_q = std::max(1.0, static_cast<double>(q_mask_.sum()));
   row_c_.resize(BN);
-  for (int i = 0; i < BN; ++i) row_c_[i] = batch.valid[i] > 0 ? Scalar(-1.0 / n_valid) * weight : Scalar(0);
+  for (int i = 0; i < BN; ++i) row_c_[i] = q_mask_[i] > 0 ? Scalar(-1.0 / n_q) * weight : Scalar(0);
   inf_grad_.setZero(inference_.outputSize(), BN);
   if (bernoulli_) {
     Bernoulli<Scalar>::logPmfBackward(cond_b_, inf_raw_, row_c_, inf_grad_);

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "agent/adam.h"
@@ -109,6 +110,18 @@ class SkillLearnerT {
   // q_batch (inference.recent_transitions): when given, eq. 6 is fitted on it with weight inference.recent_weight
   // and on `batch` with the rest; it must have batch's shape. The α2 reward and every other loss use `batch`.
   UpdateStats update(const ReplayBatch& batch, const ReplayBatch* q_batch = nullptr);
+
+  // Relabelling (replay.relabel_fraction; docs/DESIGN.md, "Relabelling"): each sequence of `batch`, with
+  // probability relabel_fraction, takes a task t' drawn uniformly among the other tasks, a z' ~ p_φ(z|t') for
+  // all its steps, log b(z|t') = log p_φ(z'|t') (so retrace.z_ratio's factor is 1), relabelled = 1, and for
+  // each valid step the reward r_j = reward(t', s_{j+1}). States, actions and log b(u_j|…) stay: Retrace's
+  // c_j = min(1, π(u_j|s_j, z', t') / b(u_j|…)) corrects for the actions having been chosen for another task, and
+  // eq. 6 skips relabelled columns, whose z' did not produce their actions. Draws from the learner's RNG only
+  // when relabel_fraction > 0. Throws std::invalid_argument when `reward` returns false. Returns the number of
+  // sequences relabelled.
+  using TaskReward = std::function<bool(int task, const Eigen::Ref<const Eigen::VectorXd>& next_observation,
+                                        double& reward)>;
+  int relabel(ReplayBatch& batch, const TaskReward& reward);
 
   // --- the update in parts (tests, the benchmark) ---
   void drawNoise(const ReplayBatch& batch, UpdateNoise<Scalar>& noise);
@@ -236,6 +249,7 @@ class SkillLearnerT {
   UpdateNoise<Scalar> noise_;
   UpdateStats last_stats_;
   RowVector row_a_, row_b_, row_c_;  // per batch column (BN)
+  Eigen::VectorXf q_mask_;           // BN: eq. 6's columns (valid, not relabelled), set by inferenceForward
   RowVector task_a_, task_b_;         // per task (T): their own buffers, so no update resizes one back and forth
   Eigen::VectorXf r_hat_f_, q_tgt_f_, v_next_f_, c_f_, log_pi_f_, log_pz_f_, q_ret_f_, zeros_f_;
 };

@@ -54,6 +54,12 @@ std::int64_t Trainer::targetUpdates(std::int64_t env_steps) const {
 
 void Trainer::learnOnce() {
   replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_, batch_);
+  if (config_.replay.relabel_fraction > 0) {  // some sequences to another task (SkillLearner::relabel)
+    const dynamics::Environment& env = *envs_.front();  // taskReward reads no episode state: safe beside actor 0
+    learner_.relabel(batch_, [&env](int task, const Eigen::Ref<const Eigen::VectorXd>& next, double& r) {
+      return env.taskReward(task, next, r);
+    });
+  }
   const ReplayBatch* q_batch = nullptr;
   if (config_.inference.recent_transitions > 0 && learner_.zSize() > 0) {  // eq. 6 also on the recent transitions
     replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, q_sample_rng_,
@@ -124,6 +130,12 @@ void Trainer::train(const dynamics::Environment& env, std::int64_t budget, const
   if (spec.observation_size != learner_.observationSize() || spec.action_size != learner_.actionSize() ||
       spec.task_count != learner_.taskCount())
     throw std::invalid_argument("Trainer::train: the environment's spec differs from the learner's");
+  double probe = 0.0;
+  if (config_.replay.relabel_fraction > 0 && spec.task_count > 1 &&
+      !env.taskReward(0, Eigen::VectorXd::Zero(spec.observation_size), probe))
+    throw std::invalid_argument("config: replay.relabel_fraction needs a scene whose every task's reward is a function "
+                                "of the next observation (Environment::taskReward); " + spec.name +
+                                " has none: set replay.relabel_fraction = 0");
   if (envs_.empty())
     for (std::size_t k = 0; k < actors_.size(); ++k) envs_.push_back(env.clone());
   if (config_.trainer.deterministic) trainDeterministic(budget, on_metrics, on_progress);

@@ -55,6 +55,16 @@ class Environment {
   virtual const EnvCounters& counters() const = 0;
   // The current task id (as given to reset).
   virtual int task() const = 0;
+  // The reward step() would have paid task `task` on a step that ended in `next_observation`, for scenes whose
+  // every task's reward is a function of the next observation alone: the replay's relabelling to another task
+  // (replay.relabel_fraction, agent/skill_learner.h). Returns false, leaving `reward` alone, where it is not
+  // (the default). Reads no episode state, so it may be called while another thread steps this environment.
+  virtual bool taskReward(int task, const Eigen::Ref<const Eigen::VectorXd>& next_observation, double& reward) const {
+    (void)task;
+    (void)next_observation;
+    (void)reward;
+    return false;
+  }
 };
 
 }  // namespace dynamics

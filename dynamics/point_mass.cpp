@@ -282,6 +282,16 @@ double PointMass::calcReward(int task, const Eigen::Vector2d& p, bool first_reac
   return impl_->calcReward(task, p, first_reached);
 }
 
+bool PointMass::taskReward(int task, const Eigen::Ref<const Eigen::VectorXd>& next_observation,
+                           double& reward) const {
+  const TaskLayout& layout = impl_->layout;
+  if (layout.sequence || task < 0 || task >= static_cast<int>(layout.rewarding.size()) ||
+      next_observation.size() != impl_->observationSize())
+    return false;
+  reward = impl_->calcReward(task, next_observation.head<2>(), false);
+  return true;
+}
+
 Eigen::Vector2d PointMass::getPosition() const {
   const SimTK::State& s = impl_->integ->getState();
   return {impl_->mob.getOneQ(s, MobilizerQIndex(0)), impl_->mob.getOneQ(s, MobilizerQIndex(1))};

@@ -138,6 +138,9 @@ class PointMass final : public SimbodyEnvironment {
   const TaskLayout& getLayout() const;
   // The reward function r_t(s) for a position (and the sequence flag), without stepping.
   double calcReward(int task, const Eigen::Vector2d& p, bool first_reached) const;
+  // calcReward at next_observation's position, for every task set but sequence (whose once-paid bonus for the
+  // first goal depends on the episode, not on the observation): false there, and for a task out of range.
+  bool taskReward(int task, const Eigen::Ref<const Eigen::VectorXd>& next_observation, double& reward) const override;
 
  private:
   struct Impl;

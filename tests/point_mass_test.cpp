@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "dynamics/point_mass.h"
 
@@ -209,6 +211,46 @@ TEST(PointMass, ConeRewardFallsLinearlyFromTheGoalCentreToItsEdge) {
   c.goal_reward_profile = GoalRewardProfile::kFlat;
   PointMass flat(c);
   EXPECT_EQ(flat.calcReward(0, {d + 0.9 * rho, 0}, false), 2.0);
+}
+
+// taskReward (the replay's relabelling, replay.relabel_fraction) pays each task what a step of that task ending at
+// the same observation pays: two environments driven by the same forces, one per task, give the same positions.
+TEST(PointMass, TaskRewardIsWhatEachTasksStepPaysAtTheSameObservation) {
+  PointMassConfig c;
+  c.task_set = "duplicate";
+  PointMass a(c), b(c);
+  const double d = c.goal_distance;
+  int paid[4] = {0, 0, 0, 0};
+  // straight lines through the right goal (tasks 0 and 2), the up goal (task 1) and the left goal (task 3)
+  const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> lines = {
+      {{0, 0}, {2, 0}}, {{-0.6, d}, {2, 0}}, {{-d, -0.6}, {0, 2}}};
+  for (const auto& [start, force] : lines) {
+    for (int other = 0; other < 4; ++other) {
+      a.resetTo(0, start, {0, 0});
+      b.resetTo(other, start, {0, 0});
+      for (int k = 0; k < 40; ++k) {
+        const auto ra = a.step(force), rb = b.step(force);
+        ASSERT_TRUE((ra.observation.array() == rb.observation.array()).all());
+        double r = -1;
+        ASSERT_TRUE(a.taskReward(other, ra.observation, r));
+        EXPECT_EQ(r, rb.reward) << "task " << other << " step " << k;
+        ASSERT_TRUE(a.taskReward(0, ra.observation, r));
+        EXPECT_EQ(r, ra.reward);
+        paid[other] += rb.reward > 0;
+      }
+    }
+  }
+  EXPECT_GT(paid[0], 0);
+  EXPECT_GT(paid[1], 0);
+  EXPECT_GT(paid[3], 0);
+  EXPECT_EQ(paid[0], paid[2]);  // tasks 0 and 2 are one task
+  double r = 7;
+  EXPECT_FALSE(a.taskReward(4, Eigen::VectorXd::Zero(4), r));   // no task 4
+  EXPECT_FALSE(a.taskReward(0, Eigen::VectorXd::Zero(3), r));   // not an observation
+  PointMassConfig sc = c;
+  sc.task_set = "sequence";
+  EXPECT_FALSE(PointMass(sc).taskReward(0, Eigen::VectorXd::Zero(5), r));  // its bonus depends on the episode
+  EXPECT_EQ(r, 7);
 }
 
 TEST(PointMass, SequencePaysTheSecondGoalOnlyAfterTheFirst) {

@@ -580,6 +580,128 @@ TEST(SkillLearner, NonFiniteBatchSkipsTheUpdateAndCountsIt) {
   EXPECT_TRUE((learner.policyNet().params().array() == before.array()).all());
 }
 
+// --- relabelling (replay.relabel_fraction, SkillLearner::relabel) ---
+
+// A reward that tells tasks and steps apart: 10 t' plus the next observation's first coordinate.
+bool toyTaskReward(int task, const Eigen::Ref<const Eigen::VectorXd>& next, double& r) {
+  r = 10.0 * task + next[0];
+  return true;
+}
+
+TEST(SkillLearnerRelabel, FractionZeroLeavesTheBatchAndTheLearnersRandomStreamAlone) {
+  GradFixture f("gaussian"), g("gaussian");
+  const ReplayBatch before = f.batch;
+  EXPECT_EQ(f.learner->relabel(f.batch, toyTaskReward), 0);
+  EXPECT_TRUE((f.batch.task.array() == before.task.array()).all());
+  EXPECT_TRUE((f.batch.r.array() == before.r.array()).all());
+  EXPECT_TRUE((f.batch.z.array() == before.z.array()).all());
+  EXPECT_TRUE((f.batch.relabelled.array() == 0).all());
+  // the next noise is what a learner that never relabelled draws
+  UpdateNoise<double> nf, ng;
+  f.learner->drawNoise(f.batch, nf);
+  g.learner->drawNoise(g.batch, ng);
+  EXPECT_TRUE((nf.eps_a.array() == ng.eps_a.array()).all());
+}
+
+TEST(SkillLearnerRelabel, ARelabelledSequenceTakesAnotherTaskItsRewardAndAFreshZ) {
+  for (const std::string family : {"gaussian", "bernoulli"}) {
+    GradFixture f(family, "embedding", [](LearnerConfig& c) { c.replay.relabel_fraction = 1.0; });
+    const ReplayBatch before = f.batch;
+    const int N = f.batch.sequence_length;
+    ASSERT_EQ(f.learner->relabel(f.batch, toyTaskReward), f.batch.batch_size) << family;
+    for (int b = 0; b < f.batch.batch_size; ++b) {
+      const int to = f.batch.task[b * N];
+      EXPECT_NE(to, before.task[b * N]) << family << " sequence " << b;  // two tasks: the other one
+      const Eigen::VectorXf z = f.batch.z.col(b * N);
+      EXPECT_NEAR(f.batch.log_b_z[b * N], f.learner->latentLogProb(to, z.cast<double>()), 1e-5) << family;
+      for (int j = 0; j < N; ++j) {
+        const int i = b * N + j;
+        EXPECT_EQ(f.batch.task[i], to);
+        EXPECT_EQ(f.batch.relabelled[i], 1.0f);
+        EXPECT_TRUE((f.batch.z.col(i).array() == z.array()).all());
+        EXPECT_TRUE((f.batch.s.col(i).array() == before.s.col(i).array()).all());
+        EXPECT_TRUE((f.batch.u.col(i).array() == before.u.col(i).array()).all());
+        EXPECT_EQ(f.batch.log_b_u[i], before.log_b_u[i]);
+        if (f.batch.valid[i] > 0)
+          EXPECT_FLOAT_EQ(f.batch.r[i], static_cast<float>(10.0 * to + before.s_next(0, i))) << family << " column " << i;
+        else
+          EXPECT_EQ(f.batch.r[i], before.r[i]);  // padding keeps its 0
+      }
+    }
+  }
+  // A task-id learner relabels the task alone (it has no z).
+  GradFixture t("gaussian", "task-id", [](LearnerConfig& c) { c.replay.relabel_fraction = 1.0; });
+  const ReplayBatch before = t.batch;
+  t.learner->relabel(t.batch, toyTaskReward);
+  EXPECT_TRUE((t.batch.task.array() != before.task.array()).all());
+}
+
+TEST(SkillLearnerRelabel, TheNewTaskIsUniformOverTheOthersAndTheFractionHolds) {
+  LearnerConfig c;
+  c.embedding.z_size = 2;
+  c.batch_size = 40;
+  c.retrace.sequence_length = 2;
+  c.replay.relabel_fraction = 0.25;
+  const auto spec = toySpec(3, 2, 3);
+  SkillLearnerT<double> learner(spec, c, 3);
+  Rng rng(9);
+  ReplayBuffer replay(3, 2, 2);
+  fillReplay(replay, 3, 2, 2, 3, false, rng);
+  int relabelled = 0, sequences = 0;
+  int moved[3][3] = {};
+  ReplayBatch batch;
+  for (int k = 0; k < 100; ++k) {
+    replay.sample(c.batch_size, c.retrace.sequence_length, 0, rng, batch);
+    const Eigen::VectorXi from = batch.task;
+    relabelled += learner.relabel(batch, toyTaskReward);
+    sequences += c.batch_size;
+    for (int b = 0; b < c.batch_size; ++b)
+      if (batch.relabelled[2 * b] > 0) ++moved[from[2 * b]][batch.task[2 * b]];
+  }
+  EXPECT_NEAR(double(relabelled) / sequences, 0.25, 0.03);  // 4,000 draws: σ ≈ 0.007
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_EQ(moved[a][a], 0);
+    const int b = (a + 1) % 3, d = (a + 2) % 3, n = moved[a][b] + moved[a][d];
+    ASSERT_GT(n, 100);
+    EXPECT_NEAR(double(moved[a][b]) / n, 0.5, 0.12) << "from task " << a;
+  }
+}
+
+TEST(SkillLearnerRelabel, ARewardTheSceneCannotGiveIsAnErrorNamingTheKey) {
+  GradFixture f("gaussian", "embedding", [](LearnerConfig& c) { c.replay.relabel_fraction = 1.0; });
+  try {
+    f.learner->relabel(f.batch, [](int, const Eigen::Ref<const Eigen::VectorXd>&, double&) { return false; });
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("replay.relabel_fraction"), std::string::npos) << e.what();
+  }
+}
+
+// Eq. 6 is not fitted on relabelled columns: q's gradient ignores their z, and (the check that this test can fail)
+// the same columns not marked relabelled do move it.
+TEST(SkillLearnerRelabel, QIsNotFittedOnRelabelledColumns) {
+  GradFixture f("gaussian");
+  const int N = f.batch.sequence_length;
+  ReplayBatch marked = f.batch;
+  for (int j = 0; j < N; ++j) marked.relabelled[j] = 1.0f;  // sequence 0
+  ReplayBatch shifted = marked;
+  for (int j = 0; j < N; ++j) shifted.z.col(j).array() += 0.7f;
+  ReplayBatch unmarked = shifted;
+  unmarked.relabelled.setZero();
+  ASSERT_GT(f.batch.valid.head(N).sum(), 0);
+  auto qGrad = [&](const ReplayBatch& b) {
+    f.learner->computeGradients(b, f.noise);
+    return Eigen::VectorXd(f.learner->inferenceNet().grads());
+  };
+  const Eigen::VectorXd g_marked = qGrad(marked), g_shifted = qGrad(shifted), g_unmarked = qGrad(unmarked);
+  EXPECT_LT((g_marked - g_shifted).cwiseAbs().maxCoeff(), 1e-12 * (1 + g_marked.cwiseAbs().maxCoeff()));
+  EXPECT_GT((g_unmarked - g_shifted).cwiseAbs().maxCoeff(), 1e-6 * g_marked.cwiseAbs().maxCoeff());
+  // and the mean log q it reports is over the remaining columns: eq. 6's loss, whose gradient this is
+  const double err = gradientError(*f.learner, f.learner->inferenceNet(), Loss::kInference, shifted, f.noise);
+  EXPECT_LT(err, 1e-5);
+}
+
+
 // A 1-D reach: one step per episode, reward −(a − 0.6)², so the optimal mean action is 0.6 for any entropy
 // weight (the entropy bonus does not depend on the mean).
 class Reach1D final : public dynamics::Environment {

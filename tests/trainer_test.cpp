@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <memory>
+#include <string>
 
 #include "dynamics/point_mass.h"
 
@@ -85,6 +87,54 @@ TEST(Trainer, QsRecentBatchesLeaveTheUpdatesBatchesAsTheyWere) {
   EXPECT_TRUE((a.learner().criticNet().params().array() == b.learner().criticNet().params().array()).all());
   EXPECT_TRUE((a.learner().embeddingNet().params().array() == b.learner().embeddingNet().params().array()).all());
   EXPECT_FALSE((a.learner().inferenceNet().params().array() == b.learner().inferenceNet().params().array()).all());
+}
+
+// replay.relabel_fraction: the run stays reproducible, and relabelled sequences change what is learned.
+TEST(Trainer, RelabellingIsReproducibleAndChangesTheUpdates) {
+  dynamics::PointMass env(twoGoal());
+  LearnerConfig c = smallConfig();
+  LearnerConfig r = c;
+  r.replay.relabel_fraction = 0.5;
+  Trainer plain(env.spec(), c, 42), a(env.spec(), r, 42), b(env.spec(), r, 42);
+  plain.train(env, 800);
+  a.train(env, 800);
+  b.train(env, 800);
+  ASSERT_GT(a.learner().updates(), 100);
+  EXPECT_TRUE((a.learner().criticNet().params().array() == b.learner().criticNet().params().array()).all());
+  EXPECT_TRUE((a.learner().embeddingNet().params().array() == b.learner().embeddingNet().params().array()).all());
+  EXPECT_FALSE((a.learner().criticNet().params().array() == plain.learner().criticNet().params().array()).all());
+}
+
+// A two-task scene that does not say what another task would have paid (no Environment::taskReward).
+class NoTaskReward final : public dynamics::Environment {
+ public:
+  NoTaskReward() : inner_(twoGoal()) {}
+  const dynamics::EnvSpec& spec() const override { return inner_.spec(); }
+  Eigen::VectorXd reset(int task, Rng& rng) override { return inner_.reset(task, rng); }
+  dynamics::StepResult step(const Eigen::VectorXd& a) override { return inner_.step(a); }
+  std::unique_ptr<dynamics::Environment> clone() const override { return std::make_unique<NoTaskReward>(); }
+  const dynamics::EnvCounters& counters() const override { return inner_.counters(); }
+  int task() const override { return inner_.task(); }
+
+ private:
+  dynamics::PointMass inner_;
+};
+
+TEST(Trainer, RelabellingOnASceneWithoutTaskRewardsIsAConfigErrorBeforeAnyStep) {
+  NoTaskReward env;
+  LearnerConfig c = smallConfig();
+  c.replay.relabel_fraction = 0.5;
+  Trainer t(env.spec(), c, 1);
+  try {
+    t.train(env, 400);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("replay.relabel_fraction"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(t.envSteps(), 0);
+  c.replay.relabel_fraction = 0;  // without relabelling the scene is fine
+  Trainer u(env.spec(), c, 1);
+  EXPECT_NO_THROW(u.train(env, 300));
 }
 
 TEST(Trainer, ThreadedModeRunsAndHoldsTheReplayRatio) {
