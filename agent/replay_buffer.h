@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "dynamics/choice.h"
 #include "dynamics/environment.h"
 
 namespace skillspace::agent {
@@ -21,6 +22,10 @@ namespace skillspace::agent {
 // An unbiased draw from [0, n), n > 0, independent of the standard library's distribution implementation (so a
 // run draws the same on every platform).
 std::int64_t uniformIndex(Rng& rng, std::int64_t n);
+
+// replay.relabel_to: which other task a relabelled sequence takes (ReplayConfig).
+enum class RelabelTo { kAny, kRewarded };
+SKILLSPACE_CHOICES(RelabelTo, {RelabelTo::kAny, "any"}, {RelabelTo::kRewarded, "rewarded"})
 
 // replay.* keys. The batch size B, the sequence length N (retrace.sequence_length) and the inference
 // history H belong to the learner and are passed to sample().
@@ -31,11 +36,16 @@ struct ReplayConfig {
   // the others, that task's reward for every step (the scene's Environment::taskReward) and a fresh z ~ p(z|t');
   // Retrace's traces correct for the actions, and q is not fitted on it (SkillLearner::relabel).
   double relabel_fraction = 0.0;
+  // any: t' uniform over the other tasks; rewarded: uniform over the other tasks that some valid step of the
+  // sequence rewards (hindsight: a sequence no other task rewards is left alone). rewarded selects sequences by
+  // their outcome, so Retrace's multi-step targets on them are biased upward, as hindsight relabelling's are.
+  RelabelTo relabel_to = RelabelTo::kAny;
 
   template <class V>
   void visit(V& v) {
     v.field("capacity", capacity, 1, 100000000);
     v.field("relabel_fraction", relabel_fraction, 0.0, 1.0);
+    v.field("relabel_to", relabel_to);
   }
   // Throws std::invalid_argument naming the key, e.g. "config: replay.capacity must be in [1, 100000000], got 0".
   void validate() const;

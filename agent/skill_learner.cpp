@@ -206,15 +206,41 @@ int SkillLearnerT<Scalar>::relabel(ReplayBatch& batch, const TaskReward& reward)
   if (fraction <= 0.0 || T_ < 2) return 0;
   const int N = batch.sequence_length;
   if (batch.relabelled.size() != batch.columns()) batch.relabelled.setZero(batch.columns());
+  const bool rewarded_only = config_.replay.relabel_to == RelabelTo::kRewarded;
   Eigen::VectorXd next(S_);
+  auto rewardOf = [&](int task, int i) {
+    next = batch.s_next.col(i).cast<double>();
+    double r = 0.0;
+    if (!reward(task, next, r))
+      throw std::invalid_argument("replay.relabel_fraction: the scene gives no reward for task " +
+                                  std::to_string(task) + " from an observation (Environment::taskReward); set it to 0");
+    return r;
+  };
+  std::vector<int> candidates;
+  candidates.reserve(T_);
   int count = 0;
   for (int b = 0; b < batch.batch_size; ++b) {
     // u ~ U[0, 1) from the top 53 bits: the same draw on every platform
     const double u = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
     if (u >= fraction) continue;
     const int from = batch.task[b * N];
-    int to = static_cast<int>(uniformIndex(rng_, T_ - 1));
-    if (to >= from) ++to;  // uniform over the T − 1 tasks other than `from`
+    int to = 0;
+    if (rewarded_only) {  // the other tasks that some valid step of the sequence pays
+      candidates.clear();
+      for (int t = 0; t < T_; ++t) {
+        if (t == from) continue;
+        for (int j = 0; j < N; ++j)
+          if (batch.valid[b * N + j] > 0 && rewardOf(t, b * N + j) > 0) {
+            candidates.push_back(t);
+            break;
+          }
+      }
+      if (candidates.empty()) continue;
+      to = candidates[static_cast<std::size_t>(uniformIndex(rng_, static_cast<std::int64_t>(candidates.size())))];
+    } else {
+      to = static_cast<int>(uniformIndex(rng_, T_ - 1));
+      if (to >= from) ++to;  // uniform over the T − 1 tasks other than `from`
+    }
     double log_b = 0.0;
     Vector z;
     if (dz_ > 0) z = sampleLatent(to, rng_, &log_b);
@@ -226,13 +252,7 @@ int SkillLearnerT<Scalar>::relabel(ReplayBatch& batch, const TaskReward& reward)
         batch.z.col(i) = z.template cast<float>();
         batch.log_b_z[i] = static_cast<float>(log_b);
       }
-      if (batch.valid[i] <= 0) continue;
-      next = batch.s_next.col(i).cast<double>();
-      double r = 0.0;
-      if (!reward(to, next, r))
-        throw std::invalid_argument("replay.relabel_fraction: the scene gives no reward for task " +
-                                    std::to_string(to) + " from an observation (Environment::taskReward); set it to 0");
-      batch.r[i] = static_cast<float>(r);
+      if (batch.valid[i] > 0) batch.r[i] = static_cast<float>(rewardOf(to, i));
     }
     ++count;
   }

@@ -636,17 +636,23 @@ TEST(SkillLearnerRelabel, ARelabelledSequenceTakesAnotherTaskItsRewardAndAFreshZ
   EXPECT_TRUE((t.batch.task.array() != before.task.array()).all());
 }
 
-TEST(SkillLearnerRelabel, TheNewTaskIsUniformOverTheOthersAndTheFractionHolds) {
+// A three-task learner (z of 2 dimensions) relabelling 40 sequences of N steps per batch, and its replay.
+LearnerConfig threeTaskRelabelConfig(int N, double fraction) {
   LearnerConfig c;
   c.embedding.z_size = 2;
   c.batch_size = 40;
-  c.retrace.sequence_length = 2;
-  c.replay.relabel_fraction = 0.25;
-  const auto spec = toySpec(3, 2, 3);
-  SkillLearnerT<double> learner(spec, c, 3);
+  c.retrace.sequence_length = N;
+  c.replay.relabel_fraction = fraction;
+  return c;
+}
+void fillThreeTaskReplay(ReplayBuffer& replay, Rng& rng) { fillReplay(replay, 3, 2, 2, 3, false, rng); }
+
+TEST(SkillLearnerRelabel, TheNewTaskIsUniformOverTheOthersAndTheFractionHolds) {
+  const LearnerConfig c = threeTaskRelabelConfig(2, 0.25);
+  SkillLearnerT<double> learner(toySpec(3, 2, 3), c, 3);
   Rng rng(9);
   ReplayBuffer replay(3, 2, 2);
-  fillReplay(replay, 3, 2, 2, 3, false, rng);
+  fillThreeTaskReplay(replay, rng);
   int relabelled = 0, sequences = 0;
   int moved[3][3] = {};
   ReplayBatch batch;
@@ -665,6 +671,47 @@ TEST(SkillLearnerRelabel, TheNewTaskIsUniformOverTheOthersAndTheFractionHolds) {
     ASSERT_GT(n, 100);
     EXPECT_NEAR(double(moved[a][b]) / n, 0.5, 0.12) << "from task " << a;
   }
+}
+
+// relabel_to = rewarded: a sequence goes to another task only if some valid step of it pays that task.
+TEST(SkillLearnerRelabel, RewardedRelabelsASequenceOnlyToATaskThatSomeOfItsStepsPay) {
+  LearnerConfig c = threeTaskRelabelConfig(3, 1.0);
+  c.replay.relabel_to = RelabelTo::kRewarded;
+  SkillLearnerT<double> learner(toySpec(3, 2, 3), c, 3);
+  Rng rng(4);
+  ReplayBuffer replay(3, 2, 2);
+  fillThreeTaskReplay(replay, rng);
+  // only task 1 pays, and only where the next observation's first coordinate is above 0.5
+  auto pays = [](int task, const Eigen::Ref<const Eigen::VectorXd>& next, double& r) {
+    r = task == 1 && next[0] > 0.5 ? 1.0 : 0.0;
+    return true;
+  };
+  int moved = 0, kept_paid = 0;
+  ReplayBatch batch;
+  for (int k = 0; k < 20; ++k) {
+    replay.sample(c.batch_size, c.retrace.sequence_length, 0, rng, batch);
+    const ReplayBatch before = batch;
+    learner.relabel(batch, pays);
+    for (int b = 0; b < c.batch_size; ++b) {
+      const int i0 = 3 * b;
+      bool paid = false;
+      for (int j = 0; j < 3; ++j) paid |= before.valid[i0 + j] > 0 && before.s_next(0, i0 + j) > 0.5f;
+      const bool should = paid && before.task[i0] != 1;
+      EXPECT_EQ(batch.relabelled[i0] > 0, should) << "sequence " << b;
+      EXPECT_EQ(batch.task[i0], should ? 1 : before.task[i0]);
+      if (should) {
+        ++moved;
+        float sum = 0;
+        for (int j = 0; j < 3; ++j) sum += batch.r[i0 + j];
+        EXPECT_GT(sum, 0.0f);
+      } else {
+        kept_paid += paid;
+        EXPECT_EQ(batch.r[i0], before.r[i0]);
+      }
+    }
+  }
+  EXPECT_GT(moved, 20);
+  EXPECT_GT(kept_paid, 0);  // task 1's own paid sequences stay task 1's
 }
 
 TEST(SkillLearnerRelabel, ARewardTheSceneCannotGiveIsAnErrorNamingTheKey) {
