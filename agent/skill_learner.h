@@ -111,10 +111,10 @@ class SkillLearnerT {
   // and on `batch` with the rest; it must have batch's shape. The α2 reward and every other loss use `batch`.
   UpdateStats update(const ReplayBatch& batch, const ReplayBatch* q_batch = nullptr);
 
-  // Relabelling (replay.relabel_fraction; docs/DESIGN.md, "Options added for issue 10"): each sequence of `batch`, with
-  // probability relabel_fraction, takes a task t' drawn uniformly among the other tasks (replay.relabel_to =
-  // rewarded: among those some valid step of it pays; none, and it stays), a z' ~ p_φ(z|t') for
-  // all its steps, log b(z|t') = log p_φ(z'|t') (so retrace.z_ratio's factor is 1), relabelled = 1, and for
+  // Relabelling (replay.relabel_fraction; docs/DESIGN.md, "Options added for issue 10"): each sequence of
+  // `batch`, with probability relabel_fraction, takes a task t' drawn uniformly among the other tasks
+  // (replay.relabel_to = rewarded: among those some valid step of it pays; none, and it stays), a z' ~ p_φ(z|t')
+  // for all its steps, log b(z|t') = log p_φ(z'|t') (so retrace.z_ratio's factor is 1), relabelled = 1, and for
   // each valid step the reward r_j = reward(t', s_{j+1}). States, actions and log b(u_j|…) stay: Retrace's
   // c_j = min(1, π(u_j|s_j, z', t') / b(u_j|…)) corrects for the actions having been chosen for another task, and
   // eq. 6 skips relabelled columns, whose z' did not produce their actions. Draws from the learner's RNG only
