@@ -23,6 +23,8 @@ std::int64_t uniformIndex(Rng& rng, std::int64_t n) {
   return static_cast<std::int64_t>(x % range);
 }
 
+double uniformUnit(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
 namespace {
 
 void requireShape(const char* name, Eigen::Index rows, Eigen::Index cols, Eigen::Index want_rows,

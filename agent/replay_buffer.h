@@ -22,6 +22,8 @@ namespace skillspace::agent {
 // An unbiased draw from [0, n), n > 0, independent of the standard library's distribution implementation (so a
 // run draws the same on every platform).
 std::int64_t uniformIndex(Rng& rng, std::int64_t n);
+// A draw from [0, 1): the top 53 bits of one rng() output, likewise the same on every platform.
+double uniformUnit(Rng& rng);
 
 // replay.relabel_to: which other task a relabelled sequence takes (ReplayConfig).
 enum class RelabelTo { kAny, kRewarded };

@@ -220,9 +220,7 @@ int SkillLearnerT<Scalar>::relabel(ReplayBatch& batch, const TaskReward& reward)
   candidates.reserve(T_);
   int count = 0;
   for (int b = 0; b < batch.batch_size; ++b) {
-    // u ~ U[0, 1) from the top 53 bits: the same draw on every platform
-    const double u = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
-    if (u >= fraction) continue;
+    if (uniformUnit(rng_) >= fraction) continue;
     const int from = batch.task[b * N];
     int to = 0;
     if (rewarded_only) {  // the other tasks that some valid step of the sequence pays
