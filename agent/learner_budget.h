@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
@@ -46,6 +47,14 @@ inline std::int64_t mlpFloats(std::int64_t in, const std::vector<int>& hidden, s
 // batch_size × retrace.sequence_length.
 inline std::int64_t learnerMaxColumns(const LearnerConfig& c) {
   return (std::int64_t(c.retrace.action_samples) + 1) * c.batch_size * c.retrace.sequence_length;
+}
+
+// The learner updates a trainer makes in `env_steps` environment steps: replay_ratio × (env steps −
+// warm-up), none during the warm-up (agent::Trainer's schedule).
+inline std::int64_t learnerUpdates(const LearnerConfig& c, std::int64_t env_steps) {
+  if (env_steps < c.trainer.warmup_steps) return 0;
+  return static_cast<std::int64_t>(
+      std::floor(c.trainer.replay_ratio * static_cast<double>(env_steps - c.trainer.warmup_steps)));
 }
 
 // Throws std::invalid_argument ("config: <section>.<key> ...", naming the keys and the fix) when `c`

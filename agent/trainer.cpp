@@ -8,6 +8,8 @@
 #include <mutex>
 #include <thread>
 
+#include "agent/learner_budget.h"
+
 namespace skillspace::agent {
 
 namespace {
@@ -45,12 +47,7 @@ Trainer::Trainer(const dynamics::EnvSpec& spec, const LearnerConfig& config, std
 
 Trainer::~Trainer() = default;
 
-std::int64_t Trainer::targetUpdates(std::int64_t env_steps) const {
-  // updates allowed = replay_ratio × (env steps − warm-up)
-  if (env_steps < config_.trainer.warmup_steps) return 0;
-  return static_cast<std::int64_t>(
-      std::floor(config_.trainer.replay_ratio * static_cast<double>(env_steps - config_.trainer.warmup_steps)));
-}
+std::int64_t Trainer::targetUpdates(std::int64_t env_steps) const { return learnerUpdates(config_, env_steps); }
 
 void Trainer::learnOnce() {
   replay_.sample(config_.batch_size, config_.retrace.sequence_length, config_.inference.history, sample_rng_, batch_);

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "agent/learner_budget.h"
 #include "agent/learner_checkpoint.h"
 #include "agent/trainer.h"
 #include "analysis/aggregate.h"
@@ -178,6 +179,16 @@ class Didactic : public ConfiguredStudy<DidacticConfig> {
     const std::int64_t units = std::int64_t(c.variants.size()) * std::int64_t(c.seeds.size());
     const std::int64_t at_once = std::max<std::int64_t>(1, std::min<std::int64_t>(jobs, units));
     return per_unit > INT64_MAX / at_once ? INT64_MAX : per_unit * at_once;
+  }
+
+  // The costliest variant's learner updates × network columns (the suite starts the longest units first).
+  double unitCost() const override {
+    double most = 0;
+    for (DidacticVariant v : config_.variants) {
+      const agent::LearnerConfig l = config_.learnerFor(v);
+      most = std::max(most, double(agent::learnerUpdates(l, config_.env_steps)) * double(agent::learnerMaxColumns(l)));
+    }
+    return most;
   }
 
   // One unit per variant × seed (experiments/unit_runner.h), checkpointed at every evaluation boundary; up

@@ -10,6 +10,7 @@
 #include <iosfwd>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -19,27 +20,46 @@
 namespace skillspace::experiments {
 
 // A counting semaphore over the units that may run at once when several studies share the cores (the
-// didactic suite runs its studies side by side): a unit runs only while it holds a slot.
+// didactic suite runs its studies side by side): a unit runs only while it holds a slot. A free slot goes to
+// the waiting unit of the highest priority, and among equal priorities to the one that asked first: the suite
+// gives the longest units (Study::unitCost) the first slots, so that the run does not end on one long unit
+// with the other cores idle.
 class JobSlots {
  public:
   explicit JobSlots(int slots) : free_(slots) {}
-  void acquire() {
+  void acquire(double priority = 0) {
     std::unique_lock<std::mutex> lock(mutex_);
-    freed_.wait(lock, [&] { return free_ > 0; });
+    const Waiter me{priority, next_ticket_++};
+    waiting_.insert(me);
+    freed_.wait(lock, [&] { return free_ > 0 && waiting_.begin()->ticket == me.ticket; });
+    waiting_.erase(waiting_.begin());
     --free_;
+    if (free_ > 0 && !waiting_.empty()) freed_.notify_all();  // the next waiter may take another free slot
   }
   void release() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       ++free_;
     }
-    freed_.notify_one();
+    freed_.notify_all();  // every waiter checks whether it is first
+  }
+  // The units waiting for a slot now.
+  std::size_t waiting() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return waiting_.size();
   }
 
  private:
+  struct Waiter {
+    double priority;
+    std::uint64_t ticket;
+    bool operator<(const Waiter& o) const { return priority != o.priority ? priority > o.priority : ticket < o.ticket; }
+  };
   std::mutex mutex_;
   std::condition_variable freed_;
   int free_;
+  std::uint64_t next_ticket_ = 0;
+  std::set<Waiter> waiting_;  // first: the one the next free slot goes to
 };
 
 struct RunContext {
@@ -53,6 +73,8 @@ struct RunContext {
   // Shared by studies that run side by side (the suite): at most `jobs` units of all of them at once.
   // Null: each study runs up to `jobs` units of its own.
   std::shared_ptr<JobSlots> slots;
+  // The priority this run's units ask for a slot with (JobSlots): the suite sets each study's unitCost.
+  double slot_priority = 0;
   // The progress line: -1 redraws it on a terminal; 0 prints whole lines (the suite's concurrent studies).
   int progress_tty = -1;
   // --resume: continue the run from its units/ checkpoints (experiments/unit_runner.h); false: a fresh run.
@@ -83,6 +105,9 @@ class Study {
     (void)jobs;
     return 0;
   }
+  // A relative estimate of one unit's compute (learner updates × network columns, agent/learner_budget.h),
+  // by which the suite gives its studies' longest units the free slots first (JobSlots); 0 when not known.
+  virtual double unitCost() const { return 0; }
   // Regenerates summary.md (and figures) from the CSVs in `dir`; returns the files written.
   virtual std::vector<std::string> report(const std::filesystem::path& dir, std::ostream& log) = 0;
 };

@@ -80,6 +80,8 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
   // With --jobs above 1 the studies run side by side, sharing `jobs` unit slots (JobSlots): a study
   // with fewer units left than free cores no longer leaves a core idle while the next study waits. Each
   // unit's results do not depend on what runs beside it, so the outputs are the same as one after another.
+  // A free slot goes to the study whose units cost the most (Study::unitCost), so that the longest units
+  // start first and the run does not end on one of them alone.
   // Their log lines go out whole (LineLog) and their progress as whole lines.
   void run(RunContext& ctx) override {
     const auto& studies = config_.studies;
@@ -161,6 +163,7 @@ class Suite final : public ConfiguredStudy<SuiteConfig> {
     m.seeds = ctx.seeds;
     m.command_line = "part of the didactic suite in " + ctx.dir.string() + (ctx.manifest ? ": " + ctx.manifest->command_line : "");
     RunContext sub = ctx;
+    sub.slot_priority = study->unitCost();  // the longest units first (JobSlots)
     sub.resume = resume;
     sub.log = &log;
     sub.outputs.clear();

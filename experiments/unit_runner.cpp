@@ -89,11 +89,12 @@ int resolveJobs(int jobs) {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work, JobSlots* slots) {
+void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work, JobSlots* slots,
+                        double priority) {
   struct Held {  // a slot held while one unit runs
     JobSlots* slots;
-    explicit Held(JobSlots* s) : slots(s) {
-      if (slots) slots->acquire();
+    Held(JobSlots* s, double priority) : slots(s) {
+      if (slots) slots->acquire(priority);
     }
     ~Held() {
       if (slots) slots->release();
@@ -101,7 +102,7 @@ void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::s
   };
   if (jobs <= 1 || n <= 1) {
     for (std::size_t i = 0; i < n; ++i) {
-      Held held(slots);
+      Held held(slots, priority);
       work(i);
     }
     return;
@@ -116,7 +117,7 @@ void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::s
       if (failed) return;
       const std::size_t i = next++;
       if (i >= n) return;  // without waiting for a slot: a study with no units left finishes at once
-      Held held(slots);
+      Held held(slots, priority);
       if (failed) return;
       try {
         work(i);
@@ -346,7 +347,7 @@ void UnitRunner::run(const std::function<void(Unit&)>& work, const std::vector<s
         store_.save(unit.name(), agent::Checkpoint{}, unit.rows(), true);
         progress_.set(unit.index(), units_[unit.index()].work);
       },
-      ctx_.slots.get());
+      ctx_.slots.get(), ctx_.slot_priority);
 }
 
 void UnitRunner::writeCsvs() { writeUnitCsvs(ctx_.dir, schema_, rows_, ctx_.outputs); }

@@ -84,9 +84,9 @@ int resolveJobs(int jobs);
 // Runs work(i) for every i in [0, n), up to `jobs` at once in worker threads, started in index order
 // (jobs ≤ 1 or n ≤ 1: one after another on this thread). When one throws, no further unit is started, the
 // running ones finish, and the first exception is rethrown. With `slots`, each unit also holds one of them
-// while it runs (the suite's studies share the cores that way).
+// while it runs (the suite's studies share the cores that way), asking for it with `priority`.
 void runUnitsInParallel(int jobs, std::size_t n, const std::function<void(std::size_t)>& work,
-                        JobSlots* slots = nullptr);
+                        JobSlots* slots = nullptr, double priority = 0);
 
 // Progress of a run of units that may be resumed and may run several units at once (thread-safe): the
 // line shows the sum of the units' work. The work an earlier process did (finished units, a restored
