@@ -44,7 +44,7 @@ class JobSlots {
     freed_.notify_all();  // every waiter checks whether it is first
   }
   // The units waiting for a slot now.
-  std::size_t waiting() {
+  std::size_t waiting() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return waiting_.size();
   }
@@ -55,7 +55,7 @@ class JobSlots {
     std::uint64_t ticket;
     bool operator<(const Waiter& o) const { return priority != o.priority ? priority > o.priority : ticket < o.ticket; }
   };
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable freed_;
   int free_;
   std::uint64_t next_ticket_ = 0;
