@@ -94,17 +94,18 @@ TEST(JobSlots, TwoFreeSlotsServeTwoWaitersAtOnce) {
   JobSlots two(2);
   two.acquire();
   two.acquire();
-  std::atomic<int> holding{0}, most{0};
+  // each waiter, once it holds a slot, waits (up to 10 s) for the other to hold one too: served one at a time,
+  // the first would give up waiting and neither would see both held
+  std::atomic<int> holding{0}, saw_both{0};
   std::vector<std::thread> waiters;
   for (int k = 0; k < 2; ++k) {
     waiters.emplace_back([&] {
       two.acquire(1.0);
-      const int now = ++holding;
-      int seen = most.load();
-      while (now > seen && !most.compare_exchange_weak(seen, now)) {
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      --holding;
+      ++holding;
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (holding.load() < 2 && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      if (holding.load() == 2) ++saw_both;
       two.release();
     });
     while (two.waiting() < std::size_t(k + 1)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -112,7 +113,7 @@ TEST(JobSlots, TwoFreeSlotsServeTwoWaitersAtOnce) {
   two.release();
   two.release();  // both slots free at once: neither waiter waits for the other
   for (auto& t : waiters) t.join();
-  EXPECT_EQ(most.load(), 2);
+  EXPECT_EQ(saw_both.load(), 2);
 }
 
 TEST(StudyUnitCost, IsTheLearnersUpdatesTimesItsColumnsAndRanksTheSuitesStudies) {
